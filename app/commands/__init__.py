@@ -1,0 +1,1 @@
+"""Command modules; see app/cli.py for the convention."""

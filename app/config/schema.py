@@ -1,0 +1,31 @@
+"""The top-level configuration: one attribute per section (each defined in app/config/sections/)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from app.config.loader import setting
+from app.config.sections.control import ControlConfig
+from app.config.sections.gestures import GesturesConfig
+from app.config.sections.glove import GloveConfig
+from app.config.sections.hud import HudConfig
+from app.config.sections.loop import LoopConfig
+from app.config.sections.perception import PerceptionConfig
+from app.config.sections.recording import RecordingConfig
+from app.config.sections.safety import SafetyConfig
+from app.config.sections.source import SourceConfig
+from app.config.sections.vehicle import VehicleConfig
+
+
+@dataclass(frozen=True)
+class AppConfig:
+    loop: LoopConfig = setting(default_factory=LoopConfig)
+    source: SourceConfig = setting(default_factory=SourceConfig)
+    perception: PerceptionConfig = setting(default_factory=PerceptionConfig)
+    gestures: GesturesConfig = setting(default_factory=GesturesConfig)
+    control: ControlConfig = setting(default_factory=ControlConfig)
+    safety: SafetyConfig = setting(default_factory=SafetyConfig)
+    vehicle: VehicleConfig = setting(default_factory=VehicleConfig)
+    glove: GloveConfig = setting(default_factory=GloveConfig)
+    recording: RecordingConfig = setting(default_factory=RecordingConfig)
+    hud: HudConfig = setting(default_factory=HudConfig)

@@ -1,0 +1,1 @@
+"""Config sections, one module per feature (each owned by that feature)."""

@@ -1,0 +1,1 @@
+"""Vehicle links behind one interface: simulated quadcopter, DJI Tello, MAVLink (PX4 / ArduPilot)."""
