@@ -104,6 +104,8 @@ class Hand:
     depth_source: DepthSource = DepthSource.TRACE
     # Per-landmark flag: True where depth was measured and plausible (None: not applicable).
     depth_valid: np.ndarray | None = None
+    # Probability of `handedness` (MediaPipe's handedness score); None where not applicable (trace).
+    handedness_score: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,6 +295,54 @@ class ControllerStatus:
     channels: ControlChannels
     active_safety: tuple[str, ...]  # names of active safety events
     action: str            # worst active safety action name ("none", "hover", "land", ...)
+    # --- added by the control stage (issue 5) so the session log / report can plot them ---
+    t_s: float = 0.0       # the tick this status belongs to (ControllerInput.t_s)
+    # Raw measured pose of the operator hand this tick (None: no valid hand) and the same after
+    # the filter chain, before dead zone / saturation.
+    raw: "PoseAngles | None" = None
+    filtered: "PoseAngles | None" = None
+    # The setpoint sent this tick after the output guard (None: no velocity/hover sent).
+    setpoint: Setpoint | None = None
+    countdown_s: float | None = None    # seconds left before Control mode, None when none runs
+    prefix: tuple[str, ...] = ()         # gesture labels waiting for the rest of a binding
+    engaged: bool = False                # Control mode: continuous output live (neutral seen)
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-serialisable form (the spine records it on "/controller/status")."""
+        def pose(p: "PoseAngles | None") -> dict[str, float | None] | None:
+            return None if p is None else p.to_json()
+
+        return {"t": round(self.t_s, 6), "mode": self.mode, "flight_state": self.flight_state,
+                "speed_level": self.speed_level,
+                "channels": {"roll_norm": _fin(self.channels.roll_norm), "pitch_norm": _fin(self.channels.pitch_norm),
+                             "yaw_norm": _fin(self.channels.yaw_norm),
+                             "throttle_norm": _fin(self.channels.throttle_norm)},
+                "active_safety": list(self.active_safety), "action": self.action,
+                "raw": pose(self.raw), "filtered": pose(self.filtered),
+                "setpoint": None if self.setpoint is None else {
+                    "vx_m_s": _fin(self.setpoint.vx_m_s), "vy_m_s": _fin(self.setpoint.vy_m_s),
+                    "vz_m_s": _fin(self.setpoint.vz_m_s), "yaw_rate_deg_s": _fin(self.setpoint.yaw_rate_deg_s)},
+                "countdown_s": None if self.countdown_s is None else round(self.countdown_s, 6),
+                "prefix": list(self.prefix), "engaged": self.engaged}
+
+
+@dataclass(frozen=True)
+class PoseAngles:
+    """Hand pose as the control stage measures it (app.control.pose.hand_angles); NaN = not measured."""
+
+    roll_deg: float
+    pitch_deg: float
+    yaw_deg: float
+    palm_depth_m: float
+
+    def to_json(self) -> dict[str, float | None]:
+        return {"roll_deg": _fin(self.roll_deg), "pitch_deg": _fin(self.pitch_deg),
+                "yaw_deg": _fin(self.yaw_deg), "palm_depth_m": _fin(self.palm_depth_m)}
+
+
+def _fin(v: float) -> float | None:
+    """Round for JSON; NaN/inf become null (JSON has no NaN)."""
+    return round(float(v), 6) if math.isfinite(v) else None
 
 
 @dataclass(frozen=True)

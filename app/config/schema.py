@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from app.config.loader import setting
+from app.config.sections.bindings import BindingsConfig
 from app.config.sections.control import ControlConfig
 from app.config.sections.gestures import GesturesConfig
 from app.config.sections.glove import GloveConfig
@@ -25,6 +26,7 @@ class AppConfig:
     gestures: GesturesConfig = setting(default_factory=GesturesConfig)
     control: ControlConfig = setting(default_factory=ControlConfig)
     safety: SafetyConfig = setting(default_factory=SafetyConfig)
+    bindings: BindingsConfig = setting(default_factory=BindingsConfig)
     vehicle: VehicleConfig = setting(default_factory=VehicleConfig)
     glove: GloveConfig = setting(default_factory=GloveConfig)
     recording: RecordingConfig = setting(default_factory=RecordingConfig)

@@ -12,3 +12,6 @@ class LoopConfig:
     lag_window_steps: int = setting(30, min=1, max=1000, doc="moving-average window of the rate keeper")
     lag_budget_fraction: float = setting(0.9, min=0.1, max=2.0,
                                          doc="lagging when the mean step time exceeds this fraction of the period")
+    replay_tail_s: float = setting(30.0, unit="s", min=0.0, max=600.0,
+                                   doc="after a recording ends, keep ticking (no input: hover, then land) until "
+                                       "the vehicle is on the ground or this long has passed")

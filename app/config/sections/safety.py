@@ -1,8 +1,15 @@
+"""Safety policy: checks → named events → actions by severity (issue 5, app/safety/table.py).
+
+The action names, from least to most severe: warn < refuse_commands < hover < land < stop_motors.
+"""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from app.config.loader import setting
+
+ACTION_NAMES = ("none", "warn", "refuse_commands", "hover", "land", "stop_motors")
 
 
 @dataclass(frozen=True)
@@ -10,3 +17,42 @@ class SafetyConfig:
     hover_after_s: float = setting(0.5, unit="s", min=0.05, max=5.0, doc="hand lost / input stale → hover")
     land_after_s: float = setting(10.0, unit="s", min=1.0, max=14.0,
                                   doc="still lost → land (must stay below the Tello's 15 s auto-land)")
+    min_confidence: float = setting(0.5, min=0.0, max=1.0,
+                                    doc="operator hand score below this in Control mode → confidence_low")
+    hand_checks: str = setting("auto", choices=("auto", "on", "off"),
+                               doc="camera-hand checks (hand_lost, confidence_low, depth_invalid); auto: off for the glove")
+    lag_sustained_s: float = setting(3.0, unit="s", min=0.5, max=60.0,
+                                     doc="lagging this long without lag_recovered → loop_lagging_sustained")
+    battery_low_pct: float = setting(15.0, unit="%", min=0.0, max=100.0, doc="telemetry battery below this → battery_low")
+    max_altitude_m: float = setting(10.0, unit="m", min=0.0, max=500.0, doc="geofence ceiling (0: off)")
+    max_distance_m: float = setting(30.0, unit="m", min=0.0, max=5000.0,
+                                    doc="geofence horizontal radius from the take-off point (0: off)")
+    takeoff_timeout_s: float = setting(10.0, unit="s", min=1.0, max=60.0,
+                                       doc="no takeoff_done / flying telemetry within this → land")
+    allow_stop_motors: bool = setting(False, doc="required for any table entry set to stop_motors")
+    emergency_stop_motors: bool = setting(False,
+                                          doc="emergency_gesture stops the motors (needs allow_stop_motors) instead of landing")
+    actions: dict[str, str] = setting(default_factory=dict,
+                                         doc="overrides of the event → action table, e.g. {loop_lagging: hover}")
+    # Output guard.
+    setpoint_deadline_s: float = setting(0.2, unit="s", min=0.02, max=2.0,
+                                         doc="watchdog: a setpoint older than this is replaced by hover")
+    max_accel_m_s2: float = setting(2.0, unit="m/s²", min=0.1, max=50.0,
+                                    doc="slew-rate limit of each velocity component away from zero")
+    max_yaw_accel_deg_s2: float = setting(240.0, unit="deg/s²", min=1.0, max=5000.0,
+                                          doc="slew-rate limit of the yaw rate away from zero")
+
+    def check(self) -> None:
+        from app.safety.events import EVENT_NAMES
+
+        if self.land_after_s <= self.hover_after_s:
+            raise ValueError(f"land_after_s ({self.land_after_s}) must exceed hover_after_s ({self.hover_after_s})")
+        for name, action in self.actions.items():
+            if name not in EVENT_NAMES:
+                raise ValueError(f"actions.{name}: unknown safety event; known: {', '.join(EVENT_NAMES)}")
+            if action not in ACTION_NAMES:
+                raise ValueError(f"actions.{name}: {action!r} is not an action; use one of {', '.join(ACTION_NAMES)}")
+            if action == "stop_motors" and not self.allow_stop_motors:
+                raise ValueError(f"actions.{name}: stop_motors needs allow_stop_motors: true (the drone falls)")
+        if self.emergency_stop_motors and not self.allow_stop_motors:
+            raise ValueError("emergency_stop_motors needs allow_stop_motors: true (the drone falls)")

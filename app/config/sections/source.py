@@ -14,3 +14,5 @@ class SourceConfig:
     fps: int = setting(30, unit="Hz", min=1, max=120, doc="camera frame rate")
     webcam_device: str = setting("0", doc="OpenCV device index or video file path for the webcam source")
     realsense_serial: str = setting("", doc="RealSense serial number; empty picks the first camera")
+    trace_path: str = setting("", doc="hand trace (.jsonl) or session log (.mcap) that `handpilot run` plays at "
+                                      "live speed when kind is trace; empty: the bundled demo trace")

@@ -1,0 +1,136 @@
+"""`handpilot bench control [--steps N] [--json]`: time of one controller step.
+
+The controller (state machine + safety checks + table + pose → angles → filters → channels →
+speed levels → output guard) is driven into Control mode the real way (gestures OK→ONE, the
+vehicle's takeoff_done, THUMBS_UP and its countdown, a neutral pose), then stepped N times at
+30 Hz with a moving synthetic hand (app.handmodel, sinusoidal roll/pitch/yaw/depth plus 2 mm
+landmark noise, precomputed so only the controller is timed). Also timed alone: hand_angles,
+the filter chain, and a Command-mode step without an observation. Target: ≤ 0.2 ms per step.
+Wall-clock timing (perf_counter_ns) on an otherwise idle CPU; medians and p99 in microseconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+NAME = "control"
+HELP = "time the flight controller per step (control + filter + state machine; target <= 0.2 ms)"
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--steps", type=int, default=20000, help="timed controller steps (default 20000)")
+    parser.add_argument("--filter", choices=("window_ema", "one_euro", "none"), default="window_ema",
+                        help="filter kind to time (default window_ema)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+
+
+def _stats_us(ns: list[int]) -> dict[str, float]:
+    s = sorted(ns)
+    n = len(s)
+    return {"p50_us": round(s[n // 2] / 1e3, 2), "p99_us": round(s[min(n - 1, int(0.99 * n))] / 1e3, 2),
+            "mean_us": round(sum(s) / n / 1e3, 2), "n": n}
+
+
+def main(args: argparse.Namespace) -> int:
+    import math
+    import time
+
+    import numpy as np
+
+    from app.config import config_from_dict
+    from app.control.filters import PoseFilter
+    from app.control.flight import build_flight_controller
+    from app.control.pose import hand_angles
+    from app.handmodel import pose_landmarks
+    from app.messages import (ControllerInput, DepthSource, Event, GestureEvent, Hand, HandsObservation,
+                              PoseAngles)
+
+    cfg = config_from_dict({"control": {"filter": args.filter}})
+    dt = 1.0 / 30.0
+    rng = np.random.default_rng(0)
+    n_frames = 600
+    print(f"precomputing {n_frames} synthetic hands ...", file=sys.stderr)
+    hands = []
+    for i in range(n_frames):
+        a = 2 * math.pi * i / n_frames
+        lm = pose_landmarks("FIVE", roll_deg=25 * math.sin(3 * a), pitch_deg=25 * math.sin(2 * a + 1),
+                            yaw_deg=25 * math.sin(a), palm_center_m=(0.0, 0.0, 0.375 + 0.15 * math.sin(5 * a)),
+                            rng=rng, noise_m=0.002)
+        hands.append(Hand(lm, "Right", 0.95, depth_source=DepthSource.MEASURED))
+    neutral = Hand(pose_landmarks("FIVE", palm_center_m=(0.0, 0.0, 0.375)), "Right", 0.95,
+                   depth_source=DepthSource.MEASURED)
+
+    ctrl = build_flight_controller(cfg)
+    t = 0.0
+
+    def step(hand, gestures=(), events=()):
+        nonlocal t
+        obs = HandsObservation(t, 0, (hand,), operator_index=0) if hand is not None else None
+        out = ctrl.step(ControllerInput(t, obs, tuple(GestureEvent(t, g, 0.9) for g in gestures),
+                                        tuple(Event(t, e, "bench") for e in events), None, t))
+        t += dt
+        return out
+
+    step(neutral, ["OK"])
+    step(neutral, ["ONE"])
+    step(neutral, events=["takeoff_done"])
+    step(neutral, ["THUMBS_UP"])
+    for _ in range(int(cfg.bindings.control_countdown_s / dt) + 10):
+        out = step(neutral)
+    if out.status.mode != "control" or not out.status.engaged:
+        print(f"handpilot bench control: could not reach Control mode ({out.status})", file=sys.stderr)
+        return 1
+
+    print(f"timing {args.steps} controller steps ...", file=sys.stderr)
+    ns, moving = [], 0
+    clock = time.perf_counter_ns
+    for i in range(args.steps):
+        h = hands[i % n_frames]
+        obs = HandsObservation(t, i, (h,), operator_index=0)
+        inp = ControllerInput(t, obs, (), (), None, t)
+        t0 = clock()
+        out = ctrl.step(inp)
+        ns.append(clock() - t0)
+        t += dt
+        moving += any(c.kind.value == "velocity" for c in out.commands)
+    if out.status.flight_state != "flying":
+        print(f"handpilot bench control: the controller left flying ({out.status})", file=sys.stderr)
+        return 1
+
+    angles_ns = []
+    for i in range(min(args.steps, 20000)):
+        lm = hands[i % n_frames].landmarks_m
+        t0 = clock()
+        hand_angles(lm, "Right")
+        angles_ns.append(clock() - t0)
+    pf = PoseFilter(cfg.control)
+    poses = [PoseAngles(*hand_angles(h.landmarks_m, "Right")) for h in hands]
+    filt_ns = []
+    for i in range(min(args.steps, 20000)):
+        p = poses[i % n_frames]
+        t0 = clock()
+        pf.update(p, i * dt)
+        filt_ns.append(clock() - t0)
+    idle = build_flight_controller(cfg)
+    idle_ns = []
+    for i in range(min(args.steps, 20000)):
+        inp = ControllerInput(i * dt, None, (), (), None, i * dt)
+        t0 = clock()
+        idle.step(inp)
+        idle_ns.append(clock() - t0)
+
+    result = {"filter": args.filter, "controller_step": _stats_us(ns), "hand_angles": _stats_us(angles_ns),
+              "filter_chain": _stats_us(filt_ns), "command_mode_step_no_observation": _stats_us(idle_ns),
+              "velocity_ticks_fraction": round(moving / args.steps, 3), "target_us": 200.0,
+              "meets_target": _stats_us(ns)["p50_us"] <= 200.0}
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for k, v in result.items():
+            if isinstance(v, dict):
+                print(f"{k:36s} p50 {v['p50_us']:8.1f} us   p99 {v['p99_us']:8.1f} us   mean {v['mean_us']:8.1f} us")
+            else:
+                print(f"{k:36s} {v}")
+    return 0

@@ -1,0 +1,227 @@
+"""`handpilot bench perception [--json]`: per-stage timing of the ONNX hand pipeline.
+
+Frames: real photos from the data folder (photos/asl-letters and photos/hand-gesture-yolov8 that
+MediaPipe finds a hand in), each scaled to 480 px high and centred on a 640x480 canvas, like a
+camera frame. For every model (lite, full) x precision (fp32, int8):
+  - detection frames: static-image mode (palm detector + landmarks on every frame);
+  - tracking frames: tracking mode, max_hands 1, each frame repeated, palm detection skipped;
+and per stage (pre = image conversion, letterbox and crops; palm; landmark; post = decoding, NMS,
+projection, next region, depth, selection) the median and p99 in milliseconds.
+With `--mediapipe-python PATH` (a Python with mediapipe==0.10.21, development only), MediaPipe's
+Hands is timed on the same frames in the same run (static mode and tracking mode, complexity
+0 = lite and 1 = full) and the ratios ours/MediaPipe are reported. The whole run is pinned to one
+CPU so "1 thread" means the same for both.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "perception"
+HELP = "time the hand perception pipeline per stage (and MediaPipe's, with --mediapipe-python)"
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.add_argument("--frames", type=int, default=12, help="distinct frames (default 12)")
+    parser.add_argument("--repeats", type=int, default=10, help="passes over the frames (default 10)")
+    parser.add_argument("--models", default="lite,full", help="comma list of lite,full")
+    parser.add_argument("--precisions", default="fp32,int8", help="comma list of fp32,int8")
+    parser.add_argument("--mediapipe-python", default=None, metavar="PATH",
+                        help="Python interpreter with mediapipe==0.10.21 to time MediaPipe on the same frames")
+    parser.add_argument("--models-dir", default=None, help="folder holding mediapipe/*.onnx")
+    parser.add_argument("--no-pin", action="store_true", help="do not pin the run to one CPU")
+    parser.add_argument("--images", nargs="*", default=None, help="use these images instead of the data folder")
+
+
+def _stats(values_ms) -> dict:
+    import numpy as np
+
+    a = np.asarray(values_ms, dtype=np.float64)
+    if a.size == 0:
+        return {"median_ms": None, "p99_ms": None, "n": 0}
+    return {"median_ms": round(float(np.median(a)), 3), "p99_ms": round(float(np.percentile(a, 99)), 3),
+            "n": int(a.size)}
+
+
+def _camera_frame(img):
+    import cv2
+    import numpy as np
+
+    h, w = img.shape[:2]
+    s = 480 / h
+    nw = max(1, round(w * s))
+    r = cv2.resize(img, (nw, 480), interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
+    canvas = np.zeros((480, 640, 3), np.uint8)
+    if nw >= 640:
+        x0 = (nw - 640) // 2
+        canvas[:] = r[:, x0:x0 + 640]
+    else:
+        x0 = (640 - nw) // 2
+        canvas[:, x0:x0 + nw] = r
+    return canvas
+
+
+def _pick_images(n: int) -> list:
+    import json
+    from pathlib import Path
+
+    from app.errors import HandPilotError
+    from app.paths import data_dir
+
+    ref = Path(__file__).resolve().parents[3] / "tests" / "data" / "mediapipe_reference" / "reference_full.json"
+    data = data_dir()
+    chosen = []
+    if ref.is_file():
+        images = json.loads(ref.read_text())["images"]
+        for rel in sorted(images):
+            if images[rel]["hands"] and ("asl-letters" in rel or "hand-gesture-yolov8" in rel):
+                chosen.append(data / rel)
+    else:
+        chosen = sorted((data / "photos").rglob("*.jpg"))
+    chosen = [p for p in chosen if p.is_file()]
+    if not chosen:
+        raise HandPilotError(f"no photos found under {data / 'photos'} (set HANDPILOT_DATA or pass --images)")
+    step = max(1, len(chosen) // n)
+    return chosen[::step][:n]
+
+
+def _bench_ours(pcfg, frames, repeats, progress) -> dict:
+    import dataclasses
+    import time
+
+    from app.messages import Frame
+    from app.perception.pipeline import STAGES, OnnxPerception
+
+    out = {}
+    # Detection frames (static-image mode).
+    p = OnnxPerception(dataclasses.replace(pcfg, static_image_mode=True, max_hands=1), timer=time.perf_counter)
+    for f in frames[:2]:
+        p.process(Frame(0.0, 0, f))
+    rec = {s: [] for s in STAGES + ("total",)}
+    hands = 0
+    for _ in range(repeats):
+        for i, f in enumerate(frames):
+            t0 = time.perf_counter()
+            obs = p.process(Frame(0.0, i, f))
+            total = (time.perf_counter() - t0) * 1e3
+            hands += bool(obs.hands)
+            for s in STAGES:
+                rec[s].append(getattr(p.times, s) * 1e3)
+            rec["total"].append(total)
+    out["detection"] = {s: _stats(v) for s, v in rec.items()}
+    out["detection"]["hand_found_fraction"] = round(hands / max(1, repeats * len(frames)), 3)
+    progress("detection")
+    # Tracking frames: each frame repeated; the first call detects, the rest track.
+    p = OnnxPerception(dataclasses.replace(pcfg, static_image_mode=False, max_hands=1), timer=time.perf_counter)
+    rec = {s: [] for s in STAGES + ("total",)}
+    lost = 0
+    for i, f in enumerate(frames):
+        p.reset()
+        p.process(Frame(0.0, i, f))
+        p.process(Frame(0.0, i, f))
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            obs = p.process(Frame(0.0, i, f))
+            total = (time.perf_counter() - t0) * 1e3
+            if p.times.detection_frame:
+                lost += 1
+                continue
+            for s in STAGES:
+                rec[s].append(getattr(p.times, s) * 1e3)
+            rec["total"].append(total)
+    out["tracking"] = {s: _stats(v) for s, v in rec.items()}
+    out["tracking"]["redetections"] = lost
+    progress("tracking")
+    return out
+
+
+def main(args: argparse.Namespace) -> int:
+    import dataclasses
+    import json
+    import os
+    import platform
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    import cv2
+    import numpy as np
+    import onnxruntime as ort
+
+    from app.config.sections.perception import PerceptionConfig
+
+    if not args.no_pin and hasattr(os, "sched_setaffinity"):
+        cpus = sorted(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpus[-1]})
+    paths = [Path(p) for p in args.images] if args.images else _pick_images(args.frames)
+    frames = []
+    for p in paths:
+        img = cv2.imread(str(p), cv2.IMREAD_COLOR)
+        if img is not None:
+            frames.append(_camera_frame(img))
+    if not frames:
+        print("bench perception: no readable images", file=sys.stderr)
+        return 2
+
+    def progress(msg):
+        print(f"bench perception: {msg}", file=sys.stderr, flush=True)
+
+    result = {"frames": len(frames), "frame_size": [640, 480], "repeats": args.repeats,
+              "intra_op_threads": 1, "pinned_cpu": not args.no_pin,
+              "onnxruntime": ort.__version__, "opencv": cv2.__version__, "machine": platform.machine(),
+              "cpu_count": os.cpu_count(), "ours": {}}
+    base = PerceptionConfig(intra_op_threads=1, **({"models_dir": args.models_dir} if args.models_dir else {}))
+    for model in [m for m in args.models.split(",") if m]:
+        for prec in [p for p in args.precisions.split(",") if p]:
+            key = f"{model}_{prec}"
+            progress(f"{key} ...")
+            result["ours"][key] = _bench_ours(dataclasses.replace(base, model=model, precision=prec), frames,
+                                              args.repeats, lambda s, k=key: progress(f"{k} {s} done"))
+
+    if args.mediapipe_python:
+        helper = Path(__file__).resolve().parents[2] / "perception" / "mediapipe_bench.py"
+        with tempfile.TemporaryDirectory() as tmp:
+            fp = Path(tmp) / "frames.npz"
+            np.savez(fp, frames=np.stack(frames))
+            op = Path(tmp) / "mp.json"
+            progress("MediaPipe (subprocess) ...")
+            proc = subprocess.run([args.mediapipe_python, str(helper), str(fp), str(op), str(args.repeats)],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            if proc.returncode != 0 or not op.is_file():
+                tail = proc.stderr.strip().splitlines()[-3:]
+                result["mediapipe"] = {"error": f"mediapipe run failed (exit {proc.returncode}): {' | '.join(tail)}"}
+            else:
+                mpres = json.loads(op.read_text())
+                result["mediapipe"] = {"version": mpres.get("mediapipe_version")}
+                for name in ("lite", "full"):
+                    result["mediapipe"][name] = {"static": _stats(mpres[name]["static_ms"]),
+                                                 "tracking": _stats(mpres[name]["tracking_ms"])}
+                ratios = {}
+                for key, ours in result["ours"].items():
+                    m = result["mediapipe"][key.split("_")[0]]
+                    det, trk = ours["detection"]["total"]["median_ms"], ours["tracking"]["total"]["median_ms"]
+                    ratios[key] = {
+                        "detection_vs_static": round(det / m["static"]["median_ms"], 3) if det else None,
+                        "tracking_vs_tracking": round(trk / m["tracking"]["median_ms"], 3) if trk else None}
+                result["ratios"] = ratios
+                if "full_int8" in ratios:
+                    r = ratios["full_int8"]
+                    result["targets"] = {
+                        "tracking_full_int8_le_0.6x": r["tracking_vs_tracking"] is not None and r["tracking_vs_tracking"] <= 0.6,
+                        "detection_full_int8_le_1.0x": r["detection_vs_static"] is not None and r["detection_vs_static"] <= 1.0}
+    if args.json:
+        print(json.dumps(result, indent=1))
+    else:
+        for key, ours in result["ours"].items():
+            for kind in ("detection", "tracking"):
+                st = ours[kind]
+                parts = " ".join(f"{s}={st[s]['median_ms']}/{st[s]['p99_ms']}" for s in ("pre", "palm", "landmark", "post", "total"))
+                print(f"{key:10s} {kind:9s} median/p99 ms: {parts}")
+        if "ratios" in result:
+            for name in ("lite", "full"):
+                m = result["mediapipe"][name]
+                print(f"mediapipe {name}: static {m['static']['median_ms']} ms, tracking {m['tracking']['median_ms']} ms")
+            print("ratios:", json.dumps(result["ratios"]))
+    return 0

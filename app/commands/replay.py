@@ -1,0 +1,93 @@
+"""`handpilot replay SOURCE`: play a trace or recording through the loop into a vehicle."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "replay"
+HELP = "replay a hand trace (.jsonl), RealSense recording (.db3/.bag), session log (.mcap) or video into a vehicle"
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("source", metavar="SOURCE", help="the recording to replay")
+    add_vehicle_args(parser)
+    parser.add_argument("--config", metavar="FILE", help="YAML configuration (defaults otherwise)")
+    parser.add_argument("--report", metavar="FILE.json", help="write the JSON report here")
+    parser.add_argument("--record", metavar="FILE.mcap", help="also write a session log of the replay")
+    parser.add_argument("--fast", action="store_true",
+                        help="run on a replay clock as fast as the CPU allows (deterministic); without it the "
+                             "replay is paced in real time (needed against live simulators and vehicles)")
+    parser.add_argument("--from-frames", action="store_true",
+                        help="session logs: re-run perception on the recorded images instead of the recorded hands")
+    parser.add_argument("--quiet", action="store_true", help="no summary on stdout")
+
+
+def add_vehicle_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--vehicle", choices=("sim", "tello", "mavlink"), help="vehicle link (default: config)")
+    parser.add_argument("--tello-host", metavar="H", help="Tello address (dotted IP), e.g. a `handpilot sim tello`")
+    parser.add_argument("--tello-port", metavar="P", type=int, help="Tello command UDP port")
+    parser.add_argument("--mavlink", metavar="CONN", help="pymavlink connection string, e.g. udpout:127.0.0.1:14550")
+
+
+def apply_vehicle_args(cfg, args: argparse.Namespace):
+    """The config with the command line's vehicle choices applied (validated like the file)."""
+    from app.config import config_from_dict, config_to_dict
+
+    data = config_to_dict(cfg)
+    v = data["vehicle"]
+    if getattr(args, "vehicle", None):
+        v["kind"] = args.vehicle
+    if getattr(args, "tello_host", None):
+        v["tello"]["host"] = args.tello_host
+        v["kind"] = v["kind"] if args.vehicle else "tello"
+    if getattr(args, "tello_port", None):
+        v["tello"]["command_port"] = args.tello_port
+    if getattr(args, "mavlink", None):
+        v["mavlink"]["connection"] = args.mavlink
+        v["kind"] = v["kind"] if args.vehicle else "mavlink"
+    return config_from_dict(data)
+
+
+def summary_lines(report: dict) -> list[str]:
+    v = report["vehicle"]
+    counts: dict[str, int] = {}
+    for c in report["commands"]:
+        counts[c["kind"]] = counts.get(c["kind"], 0) + 1
+    gestures = [e for e in report["events"] if e["type"] == "gesture"]
+    others: dict[str, int] = {}
+    for e in report["events"]:
+        if e["type"] != "gesture":
+            others[e["type"]] = others.get(e["type"], 0) + 1
+    t = report["timing"]
+    lines = [
+        f"  input frames   {report['frames']}   loop time {report['duration_s']:.1f} s",
+        f"  gestures       " + (", ".join(f"{g['label']}@{g['t']:.1f}s" for g in gestures) or "none"),
+        f"  commands       " + (", ".join(f"{k} x{n}" for k, n in sorted(counts.items())) or "none"),
+        f"  events         " + (", ".join(f"{k} x{n}" if n > 1 else k for k, n in others.items()) or "none"),
+        f"  vehicle        took off: {'yes' if v['took_off'] else 'no'}, landed: {'yes' if v['landed'] else 'no'}, "
+        f"max altitude {v['max_altitude_m']:.2f} m, final state {v['final_state']}",
+        f"  step time      p50 {t['step_p50_ms']:.2f} ms, p99 {t['step_p99_ms']:.2f} ms (wall clock, this machine)",
+    ]
+    return lines
+
+
+def main(args: argparse.Namespace) -> int:
+    from app.config import load_config
+    from app.replay import run_replay, write_report
+
+    cfg = apply_vehicle_args(load_config(args.config), args)
+    print(f"handpilot: replaying {args.source} into the {cfg.vehicle.kind} vehicle"
+          f"{' (fast)' if args.fast else ' (real time)'}", file=sys.stderr)
+    result = run_replay(args.source, cfg, fast=args.fast, record_path=args.record, use_frames=args.from_frames,
+                        progress=True)
+    if args.report:
+        write_report(result.report, args.report)
+    if not args.quiet:
+        print(f"replay of {args.source}:")
+        print("\n".join(summary_lines(result.report)))
+        if args.report:
+            print(f"  report         {args.report}")
+        if args.record:
+            print(f"  session log    {args.record}")
+    return 0

@@ -1,0 +1,68 @@
+"""`handpilot train gestures [--add DIR ...]`: rebuild the camera gesture classifier and its model card."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "gestures"
+HELP = "train the camera gesture classifier (deterministic) and regenerate its model card and metrics"
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: <models>/gestures, the one the app loads)")
+    parser.add_argument("--add", type=Path, action="append", default=[], metavar="DIR",
+                        help="operator samples (<DIR>/<LABEL>/*.jsonl from `handpilot gestures record`); "
+                             "labels not in the vocabulary become new classes; repeatable")
+    parser.add_argument("--data", type=Path, default=None, help="third-party data folder (default: app.paths.data_dir())")
+    parser.add_argument("--seed", type=int, default=20261212)
+    parser.add_argument("--synth-per-class", type=int, default=2500, help="synthetic samples per class")
+    parser.add_argument("--epochs", type=int, default=60)
+    parser.add_argument("--hidden", default="128,64", help="hidden layer sizes, comma separated")
+    parser.add_argument("--no-real", action="store_true", help="do not use the real landmark datasets")
+    parser.add_argument("--no-photos", action="store_true",
+                        help="do not run perception on the shared photos (training split and held-out evaluation)")
+    parser.add_argument("--cache", type=Path, default=None, help="landmark cache folder (default: <models>/.cache/gestures)")
+
+
+def main(args: argparse.Namespace) -> int:
+    import sys
+    import time
+
+    from app.errors import HandPilotError
+    from app.gestures.datasets import read_sample_dir
+    from app.gestures.training import DEFAULT_LABELS, TrainOptions, train
+    from app.paths import models_dir
+
+    t0 = time.perf_counter()
+
+    def progress(msg: str) -> None:
+        print(f"[{time.perf_counter() - t0:7.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    labels = list(DEFAULT_LABELS)
+    for d in args.add:
+        for label in sorted(set(read_sample_dir(d).labels)):
+            if label not in labels:
+                labels.insert(len(labels) - 1, label)  # NONE stays last
+                progress(f"new label {label} from {d}")
+    try:
+        hidden = tuple(int(v) for v in args.hidden.split(",") if v.strip())
+    except ValueError as exc:
+        raise HandPilotError(f"--hidden: expected comma-separated integers, got {args.hidden!r}") from exc
+    out = args.out or (models_dir() / "gestures")
+    opts = TrainOptions(out_dir=out, data_root=args.data, seed=args.seed, synth_per_class=args.synth_per_class,
+                        hidden=hidden, max_iter=args.epochs, use_real=not args.no_real, use_photos=not args.no_photos,
+                        add_dirs=tuple(args.add), labels=tuple(labels), cache_dir=args.cache)
+    try:
+        res = train(opts, progress)
+    except ValueError as exc:
+        raise HandPilotError(str(exc)) from exc
+    m = res.metrics
+    progress(f"wrote {res.model_path}, {res.int8_path}, metrics.json, MODEL_CARD.md in {out}")
+    held = m.get("heldout_photos_fp32", {}).get("all")
+    if held:
+        progress(f"held-out photos: n={held['n']} accuracy={held['accuracy']} accepted_accuracy={held['accepted_accuracy']} "
+                 f"false_activation_rate={held['false_activation_rate']} no_hand={held['no_hand']['n']}")
+    progress(f"training took {time.perf_counter() - t0:.1f} s")
+    return 0

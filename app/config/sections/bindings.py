@@ -1,0 +1,116 @@
+"""Gesture bindings: sequences of gesture labels → actions of the flight state machine (issue 5).
+
+A binding fires when its labels arrive in order, each within `prefix_timeout_s` of the previous
+one, in one of its `modes`. Profiles bundle the defaults of an input kind:
+
+- rgbd (the RGB-D camera vocabulary, issue 4): OK→ONE take off (from disarmed the vehicle arms as
+  part of its take-off), OK→TWO land, ROCK→ONE..FIVE speed level 1..5, THUMBS_UP Control mode after
+  a countdown, TWO (in Control mode) back to Command mode. No emergency binding: a single accidental
+  pose must never stop the motors.
+- glove (the IMU glove vocabulary, issue 7; the recognizer emits combinations as one label
+  "HF+LD"): LD/RD move left/right, UM/DM up/down, CF disarm, TU take off, OS arm, LF hover,
+  RS forced land, HF+LD forward, HF+RD backward, HF+UM turn left, HF+DM turn right.
+- custom: the list in `custom` only.
+
+Rules checked at load time: known actions, no binding is a proper prefix of another that is live
+in a shared mode (it would be ambiguous when to fire), and an `emergency` binding needs at least
+two different labels so one misclassified pose cannot fire it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from app.config.loader import setting
+
+MODES = ("command", "control")
+ACTIONS = ("takeoff", "land", "forced_land", "arm", "disarm", "hover",
+           "speed_1", "speed_2", "speed_3", "speed_4", "speed_5",
+           "control_mode", "command_mode",
+           "move_left", "move_right", "move_up", "move_down", "move_forward", "move_backward",
+           "turn_left", "turn_right", "emergency")
+
+
+@dataclass(frozen=True)
+class Binding:
+    sequence: tuple[str, ...] = setting(doc="gesture labels in order, e.g. [OK, ONE]")
+    action: str = setting(choices=ACTIONS, doc="what the state machine does")
+    modes: tuple[str, ...] = setting(("command",), doc="modes in which it is live: command, control")
+
+    def check(self) -> None:
+        if not self.sequence:
+            raise ValueError("sequence must hold at least one gesture label")
+        if any(not s for s in self.sequence):
+            raise ValueError("sequence labels must be non-empty")
+        if not self.modes or any(m not in MODES for m in self.modes):
+            raise ValueError(f"modes must be a non-empty list of {', '.join(MODES)}; got {list(self.modes)}")
+
+
+def _b(seq: str, action: str, modes: tuple[str, ...] = ("command",)) -> Binding:
+    return Binding(tuple(seq.split()), action, modes)
+
+
+BOTH = ("command", "control")
+
+RGBD_BINDINGS: tuple[Binding, ...] = (
+    _b("OK ONE", "takeoff"),
+    _b("OK TWO", "land"),
+    _b("ROCK ONE", "speed_1"), _b("ROCK TWO", "speed_2"), _b("ROCK THREE", "speed_3"),
+    _b("ROCK FOUR", "speed_4"), _b("ROCK FIVE", "speed_5"),
+    _b("THUMBS_UP", "control_mode"),
+    _b("TWO", "command_mode", ("control",)),
+)
+
+GLOVE_BINDINGS: tuple[Binding, ...] = (
+    _b("LD", "move_left"), _b("RD", "move_right"), _b("UM", "move_up"), _b("DM", "move_down"),
+    _b("CF", "disarm"), _b("TU", "takeoff"), _b("OS", "arm"),
+    _b("LF", "hover", BOTH), _b("RS", "forced_land", BOTH),
+    _b("HF+LD", "move_forward"), _b("HF+RD", "move_backward"),
+    _b("HF+UM", "turn_left"), _b("HF+DM", "turn_right"),
+)
+
+PROFILES = {"rgbd": RGBD_BINDINGS, "glove": GLOVE_BINDINGS}
+
+
+@dataclass(frozen=True)
+class BindingsConfig:
+    profile: str = setting("rgbd", choices=("rgbd", "glove", "custom"),
+                           doc="binding set: rgbd camera vocabulary, glove vocabulary, or `custom`")
+    custom: tuple[Binding, ...] = setting((), doc="the bindings when profile is custom")
+    extra: tuple[Binding, ...] = setting((), doc="bindings added to the chosen profile")
+    prefix_timeout_s: float = setting(2.0, unit="s", min=0.2, max=10.0,
+                                      doc="a started sequence waits at most this long for its next label")
+    control_countdown_s: float = setting(5.0, unit="s", min=0.0, max=30.0,
+                                         doc="control_mode starts after this countdown (move to a neutral pose)")
+    move_duration_s: float = setting(1.0, unit="s", min=0.1, max=10.0,
+                                     doc="a discrete move/turn lasts this long at the current speed level, then hover")
+    move_distance_m: float = setting(0.0, unit="m", min=0.0, max=10.0,
+                                     doc="if > 0, a discrete move lasts distance / speed instead of move_duration_s")
+    turn_angle_deg: float = setting(0.0, unit="deg", min=0.0, max=360.0,
+                                    doc="if > 0, a discrete turn lasts angle / yaw rate instead of move_duration_s")
+
+    def resolved(self) -> tuple[Binding, ...]:
+        base = self.custom if self.profile == "custom" else PROFILES[self.profile]
+        return tuple(base) + tuple(self.extra)
+
+    def check(self) -> None:
+        if self.profile == "custom" and not self.custom:
+            raise ValueError("profile custom needs a non-empty `custom` list of bindings")
+        check_bindings(self.resolved())
+
+
+def check_bindings(bindings: tuple[Binding, ...]) -> None:
+    """Reject ambiguous or accident-prone binding sets (raises ValueError naming the binding)."""
+    for b in bindings:
+        if b.action == "emergency" and len(set(b.sequence)) < 2:
+            raise ValueError(f"emergency binding {list(b.sequence)} needs at least two different gesture labels")
+    for i, a in enumerate(bindings):
+        for j, b in enumerate(bindings):
+            if i == j or not set(a.modes) & set(b.modes):
+                continue
+            if a.sequence == b.sequence and i < j:
+                raise ValueError(f"binding {list(a.sequence)} is defined twice in mode(s) "
+                                 f"{sorted(set(a.modes) & set(b.modes))}")
+            if len(a.sequence) < len(b.sequence) and b.sequence[:len(a.sequence)] == a.sequence:
+                raise ValueError(f"binding {list(a.sequence)} ({a.action}) is a prefix of {list(b.sequence)} "
+                                 f"({b.action}) in a shared mode: it would be ambiguous when to fire")

@@ -1,0 +1,215 @@
+"""Control traces from a session log (.mcap) or a replay report (.json), as PNG plots.
+
+    channels.png   raw vs filtered roll / pitch / yaw / palm depth (dead zone and saturation
+                   shaded), and the normalised channels after dead zone / saturation
+    setpoints.png  the commanded body velocities (hover = 0) with the discrete commands marked
+    states.png     flight state, mode, speed level and the worst safety action over time, with
+                   the notable events marked
+
+Session logs carry the controller's status every tick on "/controller/status" (raw and filtered
+pose included), commands on "/vehicle/commands" and events on "/events" (app/recording.py).
+A replay report has commands and events only (and "status" if the spine includes it): the
+channel plot is then skipped and the states come from the state-change events.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from app.errors import HandPilotError, OptionalDependencyMissing
+
+FLIGHT_STATES = ["disarmed", "armed", "taking_off", "flying", "landing"]
+MODES = ["command", "control"]
+ACTIONS = ["none", "warn", "refuse_commands", "hover", "land", "stop_motors"]
+DISCRETE = ("takeoff", "land", "arm", "disarm", "emergency")
+# Events worth a marker on the states plot (the rest are in the report's event list).
+MARKED_EVENTS = {"hand_lost", "hand_lost_long", "input_stale", "input_stale_long", "confidence_low", "depth_invalid",
+                 "loop_lagging", "loop_lagging_sustained", "link_lost", "battery_low", "geofence",
+                 "emergency_gesture", "vehicle_failsafe", "takeoff_timeout", "countdown_start", "countdown_end",
+                 "countdown_cancelled", "prefix_timeout", "gesture_accepted", "control_engaged", "speed_level"}
+
+
+class ReportError(HandPilotError):
+    """The session or report cannot be read or has nothing to plot."""
+
+
+@dataclass
+class Trace:
+    statuses: list[dict[str, Any]] = field(default_factory=list)
+    commands: list[dict[str, Any]] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    source: str = ""
+
+
+def load_trace(path: str | Path) -> Trace:
+    p = Path(path)
+    if not p.is_file():
+        raise ReportError(f"no such file: {p}")
+    if p.suffix.lower() == ".json":
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise ReportError(f"{p}: not a readable JSON replay report: {exc}") from exc
+        if not isinstance(data, dict) or not isinstance(data.get("commands"), list):
+            raise ReportError(f"{p}: not a replay report (expected an object with a 'commands' list)")
+        return Trace(list(data.get("status", [])), list(data["commands"]), list(data.get("events", [])), str(p))
+    if p.suffix.lower() == ".mcap":
+        from app.recording import RecordingError, SessionReader, T_COMMANDS, T_EVENTS, T_STATUS
+
+        tr = Trace(source=str(p))
+        try:
+            for m in SessionReader(p).messages([T_STATUS, T_COMMANDS, T_EVENTS]):
+                d = dict(m.data)
+                d.setdefault("t", m.t_s)
+                {T_STATUS: tr.statuses, T_COMMANDS: tr.commands, T_EVENTS: tr.events}[m.topic].append(d)
+        except RecordingError as exc:
+            raise ReportError(str(exc)) from exc
+        return tr
+    raise ReportError(f"{p}: expected a session log (.mcap) or a replay report (.json)")
+
+
+def _num(v: Any) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return f if math.isfinite(f) else math.nan
+
+
+def _states_from_events(tr: Trace) -> list[dict[str, Any]]:
+    """Rebuild a status timeline from state-change events (replay reports carry no status)."""
+    cur = {"flight_state": "disarmed", "mode": "command", "action": "none", "speed_level": None}
+    out = [dict(cur, t=0.0)]
+    for e in tr.events:
+        t = _num(e.get("t"))
+        typ = e.get("type")
+        if typ == "flight_state_change":
+            cur["flight_state"] = e.get("to", cur["flight_state"])
+        elif typ == "mode_change":
+            cur["mode"] = e.get("to", cur["mode"])
+        elif typ == "safety_action":
+            cur["action"] = e.get("to", cur["action"])
+        elif typ == "speed_level":
+            cur["speed_level"] = e.get("level")
+        else:
+            continue
+        out.append(dict(cur, t=t))
+    return out
+
+
+def summarize(tr: Trace) -> dict[str, Any]:
+    counts: dict[str, int] = {}
+    for c in tr.commands:
+        counts[str(c.get("kind"))] = counts.get(str(c.get("kind")), 0) + 1
+    ev: dict[str, int] = {}
+    for e in tr.events:
+        ev[str(e.get("type"))] = ev.get(str(e.get("type")), 0) + 1
+    return {"source": tr.source, "status_ticks": len(tr.statuses), "commands": counts, "events": ev}
+
+
+def write_report(tr: Trace, out_dir: str | Path, *, dead_zone_deg: float = 15.0, saturation_deg: float = 30.0,
+                 throttle_band_m: tuple[float, float] | None = None) -> list[Path]:
+    try:
+        import matplotlib  # noqa: PLC0415
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt  # noqa: PLC0415
+    except ImportError as exc:
+        raise OptionalDependencyMissing("matplotlib", "handpilot report", "pip install 'handpilot[train]'") from exc
+    if not tr.commands and not tr.statuses:
+        raise ReportError(f"{tr.source}: no commands and no controller status to plot")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    # --- channels ----------------------------------------------------------------------------
+    with_pose = [s for s in tr.statuses if s.get("raw") or s.get("filtered")]
+    if with_pose:
+        fig, axes = plt.subplots(4, 2, figsize=(13, 9), sharex=True)
+        ts = [_num(s.get("t")) for s in tr.statuses]
+        names = [("roll_deg", "roll_norm", "roll (deg) → vy"), ("pitch_deg", "pitch_norm", "pitch (deg) → vx"),
+                 ("yaw_deg", "yaw_norm", "yaw (deg) → yaw rate"), ("palm_depth_m", "throttle_norm", "palm depth (m) → vz")]
+        for row, (key, norm, label) in enumerate(names):
+            ax = axes[row][0]
+            raw = [_num((s.get("raw") or {}).get(key)) for s in tr.statuses]
+            filt = [_num((s.get("filtered") or {}).get(key)) for s in tr.statuses]
+            ax.plot(ts, raw, ".", ms=2.5, color="0.55", label="raw")
+            ax.plot(ts, filt, "-", lw=1.2, color="C0", label="filtered")
+            if key != "palm_depth_m":
+                ax.axhspan(-dead_zone_deg, dead_zone_deg, color="C2", alpha=0.12, label="dead zone")
+                for s_ in (-saturation_deg, saturation_deg):
+                    ax.axhline(s_, color="C3", lw=0.7, ls="--")
+            elif throttle_band_m is not None:
+                ax.axhspan(*throttle_band_m, color="C2", alpha=0.12, label="dead zone")
+            ax.set_ylabel(label, fontsize=8)
+            ax.grid(alpha=0.3)
+            axn = axes[row][1]
+            axn.plot(ts, [_num((s.get("channels") or {}).get(norm)) for s in tr.statuses], color="C1", lw=1.0)
+            axn.set_ylim(-1.1, 1.1)
+            axn.set_ylabel(norm, fontsize=8)
+            axn.grid(alpha=0.3)
+        axes[0][0].legend(loc="upper right", fontsize=7)
+        axes[0][0].set_title("measured pose: raw vs filtered")
+        axes[0][1].set_title("normalised channel after dead zone / saturation")
+        axes[-1][0].set_xlabel("t (s)")
+        axes[-1][1].set_xlabel("t (s)")
+        fig.tight_layout()
+        written.append(_save(fig, out / "channels.png", plt))
+
+    # --- setpoints ---------------------------------------------------------------------------
+    fig, axes = plt.subplots(4, 1, figsize=(12, 8), sharex=True)
+    cts = [_num(c.get("t")) for c in tr.commands if c.get("kind") in ("velocity", "hover")]
+    cont = [c for c in tr.commands if c.get("kind") in ("velocity", "hover")]
+    for ax, key, label in zip(axes, ("vx_m_s", "vy_m_s", "vz_m_s", "yaw_rate_deg_s"),
+                              ("vx (m/s) forward", "vy (m/s) right", "vz (m/s) up", "yaw rate (deg/s) cw")):
+        ax.step(cts, [_num(c.get(key)) if c.get("kind") == "velocity" else 0.0 for c in cont], where="post", lw=1.0)
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+        for c in tr.commands:
+            if c.get("kind") in DISCRETE:
+                ax.axvline(_num(c.get("t")), color="C3", lw=0.8, ls="--")
+    for c in tr.commands:
+        if c.get("kind") in DISCRETE:
+            axes[0].annotate(str(c.get("kind")), (_num(c.get("t")), 1.0), xycoords=("data", "axes fraction"),
+                             fontsize=7, color="C3", rotation=90, va="top")
+    axes[0].set_title("vehicle commands (hover = 0)")
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    written.append(_save(fig, out / "setpoints.png", plt))
+
+    # --- states ------------------------------------------------------------------------------
+    timeline = tr.statuses if tr.statuses else _states_from_events(tr)
+    fig, axes = plt.subplots(4, 1, figsize=(12, 7), sharex=True)
+    tt = [_num(s.get("t")) for s in timeline]
+    for ax, key, levels in ((axes[0], "flight_state", FLIGHT_STATES), (axes[1], "mode", MODES),
+                            (axes[3], "action", ACTIONS)):
+        ax.step(tt, [levels.index(s.get(key)) if s.get(key) in levels else math.nan for s in timeline], where="post")
+        ax.set_yticks(range(len(levels)))
+        ax.set_yticklabels(levels, fontsize=7)
+        ax.set_ylim(-0.5, len(levels) - 0.5)
+        ax.grid(alpha=0.3)
+    axes[2].step(tt, [_num(s.get("speed_level")) for s in timeline], where="post", color="C4")
+    axes[2].set_ylabel("speed level", fontsize=8)
+    axes[2].set_ylim(0.5, 5.5)
+    axes[2].grid(alpha=0.3)
+    for e in tr.events:
+        if e.get("type") in MARKED_EVENTS:
+            t = _num(e.get("t"))
+            axes[3].axvline(t, color="0.6", lw=0.5)
+            axes[3].annotate(str(e.get("type")), (t, 1.0), xycoords=("data", "axes fraction"), fontsize=6,
+                             rotation=90, va="top", color="0.3")
+    axes[0].set_title("flight state, mode, speed level, safety action")
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    written.append(_save(fig, out / "states.png", plt))
+    return written
+
+
+def _save(fig: Any, path: Path, plt: Any) -> Path:
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

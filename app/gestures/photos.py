@@ -1,0 +1,167 @@
+"""Landmarks of labelled photos through our own perception stage, cached; photo evaluation.
+
+The perception stage (app.perception.pipeline) runs in static-image mode, one hand per photo.
+Results are cached in models/.cache/gestures/ (gitignored) keyed by the photo's path, size and
+modification time and by the perception model settings, so re-training and re-evaluating do not
+re-run the detector.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+
+from app.gestures.datasets import LandmarkSet, Photo, list_photos
+
+NONE = "NONE"
+
+
+def default_cache_dir() -> Path:
+    from app.paths import models_dir
+
+    return models_dir() / ".cache" / "gestures"
+
+
+def _perception_config():
+    from app.config import AppConfig
+
+    cfg = AppConfig()
+    return dataclasses.replace(cfg.perception, static_image_mode=True, max_hands=1)
+
+
+def _key(path: Path, pcfg) -> str:
+    st = path.stat()
+    text = f"{path.resolve()}|{st.st_size}|{int(st.st_mtime)}|{pcfg.model}|{pcfg.precision}|{pcfg.palm_min_score}"
+    return hashlib.sha1(text.encode()).hexdigest()
+
+
+class LandmarkCache:
+    """path-key → (21, 3) landmarks px (NaN rows = no hand) and the hand's handedness."""
+
+    def __init__(self, cache_dir: Path | None) -> None:
+        self.dir = Path(cache_dir) if cache_dir else default_cache_dir()
+        self.file = self.dir / "photo_landmarks.json"
+        self.entries: dict[str, dict] = {}
+        if self.file.is_file():
+            try:
+                self.entries = json.loads(self.file.read_text())
+            except ValueError:
+                self.entries = {}
+        self.dirty = False
+
+    def get(self, key: str):
+        return self.entries.get(key)
+
+    def put(self, key: str, landmarks: np.ndarray | None, handedness: str) -> None:
+        self.entries[key] = {"landmarks": None if landmarks is None else np.round(landmarks, 3).tolist(),
+                             "handedness": handedness}
+        self.dirty = True
+
+    def save(self) -> None:
+        if self.dirty:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            tmp = self.file.with_suffix(".tmp")
+            tmp.write_text(json.dumps(self.entries))
+            tmp.replace(self.file)
+            self.dirty = False
+
+
+def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None,
+            progress: Callable[[str], None] = lambda s: None) -> list[tuple[Photo, np.ndarray | None]]:
+    """(photo, (21, 3) landmarks in pixels with relative z, or None when no hand was found)."""
+    import cv2
+
+    photos = list(photos)
+    pcfg = _perception_config()
+    cache = LandmarkCache(cache_dir)
+    perception = None
+    out: list[tuple[Photo, np.ndarray | None]] = []
+    todo = 0
+    for i, ph in enumerate(photos):
+        key = _key(ph.path, pcfg)
+        hit = cache.get(key)
+        if hit is None:
+            if perception is None:
+                from app.perception.pipeline import build_perception
+
+                perception = build_perception(pcfg)  # ModelError when the models are not built
+            from app.messages import Frame
+
+            img = cv2.imread(str(ph.path), cv2.IMREAD_COLOR)
+            obs = perception.process(Frame(t_s=0.0, index=i, color_bgr=img))
+            hand = obs.operator
+            lm = None if hand is None or hand.landmarks_px is None else np.asarray(hand.landmarks_px, float)
+            cache.put(key, lm, hand.handedness if hand is not None else "")
+            hit = cache.get(key)
+            todo += 1
+            if todo % 100 == 0:
+                progress(f"perception on photos: {todo} new ({i + 1}/{len(photos)})")
+                cache.save()
+        lm = None if hit["landmarks"] is None else np.asarray(hit["landmarks"], dtype=np.float64)
+        out.append((ph, lm))
+    cache.save()
+    return out
+
+
+def photo_landmarks(root: Path, *, split: str, cache_dir: Path | None = None,
+                    progress: Callable[[str], None] = lambda s: None) -> tuple[LandmarkSet, dict]:
+    """Training samples from the photos of one split (hands only) and a provenance summary."""
+    photos = [p for p in list_photos(root) if p.split == split]
+    res = extract(photos, cache_dir=cache_dir, progress=progress)
+    lms = [lm for _, lm in res if lm is not None]
+    kept = [ph for ph, lm in res if lm is not None]
+    n = len(kept)
+    s = LandmarkSet(np.array(lms).reshape(n, 21, 3), np.array([p.label for p in kept], dtype=object),
+                    np.array([f"photos:{p.source}" for p in kept], dtype=object),
+                    np.array([f"photo:{p.source}:{p.path.name}" for p in kept], dtype=object))
+    info = {"n": n, "no_hand": len(res) - n, "split": split,
+            "per_source": {src: sum(1 for p in kept if p.source == src) for src in sorted({p.source for p in photos})}}
+    return s, info
+
+
+def classify_landmarks(model_path: Path, items: list[tuple[str, np.ndarray | None]], gcfg=None) -> list[str | None]:
+    """Full camera decision (features → classifier → reject incl. orientation) per item; None = no hand."""
+    from app.config.sections.gestures import GesturesConfig
+    from app.gestures.classifier import GestureClassifier
+    from app.gestures.reject import RejectRule
+
+    gcfg = gcfg or GesturesConfig()
+    clf = GestureClassifier(model_path, use_z=gcfg.use_depth)
+    rule = RejectRule.from_config(gcfg)
+    out: list[str | None] = []
+    for _, lm in items:
+        if lm is None:
+            out.append(None)
+            continue
+        label, _, _, _ = rule.decide(clf.predict(lm), clf.labels, lm)
+        out.append(label)
+    return out
+
+
+def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = "heldout",
+                    cache_dir: Path | None = None, gcfg=None,
+                    progress: Callable[[str], None] = lambda s: None) -> dict:
+    """Metrics on the shared photos of `split`, overall ("all") and per photo source."""
+    from app.gestures.evaluation import gesture_metrics
+    from app.paths import data_dir
+
+    root = root or data_dir()
+    photos = [p for p in list_photos(root) if p.split == split]
+    if not photos:
+        raise FileNotFoundError(f"no photos found under {root / 'photos'}")
+    res = extract(photos, cache_dir=cache_dir, progress=progress)
+    preds = classify_landmarks(model_path, [(p.label, lm) for p, lm in res], gcfg)
+    out: dict = {}
+    for src in [None] + sorted({p.source for p in photos}):
+        idx = [i for i, (p, _) in enumerate(res) if src is None or p.source == src]
+        hand = [i for i in idx if preds[i] is not None]
+        out["all" if src is None else src] = gesture_metrics(
+            [res[i][0].label for i in hand], [preds[i] for i in hand],  # type: ignore[misc]
+            no_hand=[res[i][0].label for i in idx if preds[i] is None])
+    out["split"] = split
+    return out

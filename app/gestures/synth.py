@@ -1,0 +1,88 @@
+"""Synthetic training samples from the kinematic hand model (app/handmodel).
+
+Each sample: a random hand shape, the gesture's joint angles drawn from their ranges, a random
+orientation and position, landmark noise, then a pinhole projection to what MediaPipe reports
+(x, y in pixels, z relative to the wrist in the same pixel scale). The reject class gets the
+named non-vocabulary poses, random finger-state combinations that are no gesture, and
+half-formed transitions between two gestures.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.gestures.datasets import LandmarkSet
+from app.handmodel import NONE_POSES, VOCAB_POSES, PoseSpec, landmarks_from_spec, pose_landmarks, random_shape
+
+_FOCAL_PX = 600.0
+_VOCAB_FINGER_SETS = {spec.fingers for forms in VOCAB_POSES.values() for spec in forms}
+
+
+def project(points_m: np.ndarray, focal_px: float = _FOCAL_PX) -> np.ndarray:
+    """Camera metres → MediaPipe-like (x px, y px, z px relative to the wrist)."""
+    z = points_m[:, 2]
+    out = np.empty_like(points_m)
+    out[:, 0] = focal_px * points_m[:, 0] / z
+    out[:, 1] = focal_px * points_m[:, 1] / z
+    out[:, 2] = focal_px * (z - z[0]) / z[0]
+    return out
+
+
+def _random_orientation(rng: np.random.Generator) -> tuple[float, float, float]:
+    while True:
+        roll, pitch = rng.uniform(-45, 45), rng.uniform(-40, 40)
+        if abs(roll) + abs(pitch) < 60:  # beyond, the palm is edge-on and the solver may refuse
+            return roll, pitch, rng.uniform(-60, 60)
+
+
+def _none_spec(rng: np.random.Generator) -> tuple[PoseSpec, PoseSpec | None, float]:
+    r = rng.random()
+    if r < 0.45:
+        names = sorted(NONE_POSES)
+        return NONE_POSES[names[int(rng.integers(len(names)))]], None, 0.0
+    if r < 0.7:
+        # A random finger-state combination that is not a vocabulary pose.
+        states = ("ext", "curl", "half", "claw", "flat")
+        thumbs = ("out", "up", "wrap", "palm", "along")
+        while True:
+            fingers = tuple(states[int(rng.integers(len(states)))] for _ in range(4))
+            if fingers not in _VOCAB_FINGER_SETS:
+                return PoseSpec(fingers, thumbs[int(rng.integers(len(thumbs)))]), None, 0.0  # type: ignore[arg-type]
+    # A half-formed transition between two different gestures.
+    names = sorted(VOCAB_POSES)
+    a, b = rng.choice(len(names), size=2, replace=False)
+    fa, fb = VOCAB_POSES[names[a]], VOCAB_POSES[names[b]]
+    return fa[int(rng.integers(len(fa)))], fb[int(rng.integers(len(fb)))], float(rng.uniform(0.35, 0.65))
+
+
+def synth_sample(label: str, rng: np.random.Generator) -> np.ndarray:
+    """One projected (21, 3) sample of `label` (a vocabulary name or NONE)."""
+    roll, pitch, yaw = _random_orientation(rng)
+    center = (rng.uniform(-0.15, 0.15), rng.uniform(-0.1, 0.1), rng.uniform(0.25, 0.9))
+    hand = "Left" if rng.random() < 0.5 else "Right"
+    shape = random_shape(rng)
+    noise = rng.uniform(0.0005, 0.003)
+    if label == "NONE":
+        spec, other, frac = _none_spec(rng)
+        p = landmarks_from_spec(spec, roll_deg=roll, pitch_deg=pitch, yaw_deg=yaw, palm_center_m=center,
+                                handedness=hand, shape=shape, rng=rng, noise_m=noise, transition_to=other,
+                                transition_frac=frac)
+    else:
+        p = pose_landmarks(label, roll_deg=roll, pitch_deg=pitch, yaw_deg=yaw, palm_center_m=center,
+                           handedness=hand, shape=shape, rng=rng, noise_m=noise)
+    return project(p)
+
+
+def synth_set(labels: list[str], per_class: int, seed: int) -> LandmarkSet:
+    """`per_class` samples of each label (NONE gets twice as many: it covers far more poses)."""
+    rng = np.random.default_rng(seed)
+    lms, labs = [], []
+    for label in labels:
+        n = per_class * (2 if label == "NONE" else 1)
+        for _ in range(n):
+            lms.append(synth_sample(label, rng))
+            labs.append(label)
+    n = len(labs)
+    groups = np.array([f"synth:{i // 50}" for i in range(n)], dtype=object)
+    return LandmarkSet(np.array(lms).reshape(n, 21, 3), np.array(labs, dtype=object),
+                       np.full(n, "synthetic", dtype=object), groups)

@@ -1,0 +1,338 @@
+"""Deterministic training of the gesture classifier (scikit-learn MLP → own ONNX graph).
+
+    result = train(TrainOptions(...), progress=print_to_stderr)
+
+Steps: gather samples (synthetic hand model, real landmark sets, landmarks extracted from the
+training split of the shared photos, operator folders) → features (with z dropped for a share of
+the 3D samples, so the model also serves 2D-only input) → group-wise split into fit / calibration
+→ MLP (sklearn, seeded, one BLAS thread) → temperature scaling on the calibration split →
+ONNX fp32 + int8 → metrics (calibration split per source, held-out photos when their landmarks
+can be extracted) → metrics JSON, confusion PNG, MODEL_CARD.md.
+
+Determinism: every random draw comes from the seed; BLAS is limited to one thread (summation order
+then never changes); the files written depend only on the data and the options.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import zlib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from app.gestures.datasets import LandmarkSet, read_asl_ai, read_kinivi, read_sample_dir, read_thumbs_up
+from app.gestures.features import FEATURE_DIM, FEATURE_VERSION, features, has_depth
+
+log = logging.getLogger(__name__)
+
+NONE = "NONE"
+DEFAULT_LABELS = ("ONE", "TWO", "THREE", "FOUR", "FIVE", "OK", "ROCK", "THUMBS_UP", "FIST", NONE)
+MODEL_NAME = "gesture_classifier.onnx"
+INT8_NAME = "gesture_classifier_int8.onnx"
+
+
+@dataclass
+class TrainOptions:
+    out_dir: Path
+    data_root: Path | None = None
+    seed: int = 20261212
+    synth_per_class: int = 2500
+    hidden: tuple[int, ...] = (128, 64)
+    max_iter: int = 60
+    alpha: float = 1e-4
+    z_dropout: float = 0.3          # share of 3D samples trained as 2D-only
+    real_copies: int = 2            # augmented copies of every real sample (anisotropic scale, noise)
+    calib_frac: float = 0.15
+    use_real: bool = True
+    use_photos: bool = True
+    add_dirs: tuple[Path, ...] = ()
+    labels: tuple[str, ...] = DEFAULT_LABELS
+    cache_dir: Path | None = None
+    write_card: bool = True
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class TrainResult:
+    model_path: Path
+    int8_path: Path
+    metrics: dict
+    labels: tuple[str, ...]
+
+
+def _hash_frac(key: str) -> float:
+    return (zlib.crc32(key.encode()) & 0xFFFFFFFF) / 2**32
+
+
+def _augment(lm: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A real sample seen through a slightly different camera: anisotropic scale, shear, noise."""
+    out = lm - lm[0]
+    scale = rng.uniform(0.9, 1.1, 2)
+    shear = rng.normal(0.0, 0.04)
+    xy = out[:, :2] * scale
+    xy[:, 0] += shear * xy[:, 1]
+    palm = float(np.linalg.norm(xy[9])) or 1.0
+    xy += rng.normal(0.0, 0.012 * palm, xy.shape)
+    out = out.copy()
+    out[:, :2] = xy
+    if np.isfinite(out[:, 2]).all():
+        out[:, 2] = out[:, 2] * rng.uniform(0.8, 1.25) + rng.normal(0.0, 0.015 * palm, 21)
+    return out
+
+
+def gather(opts: TrainOptions, progress: Callable[[str], None]) -> tuple[LandmarkSet, dict]:
+    from app.gestures.synth import synth_set
+    from app.paths import data_dir
+
+    root = opts.data_root or data_dir()
+    parts: list[LandmarkSet] = []
+    provenance: dict[str, dict] = {}
+    vocab_labels = [label for label in opts.labels]
+    synth_labels = [label for label in vocab_labels if label in DEFAULT_LABELS]
+    if opts.synth_per_class > 0 and synth_labels:
+        progress(f"synthesising {opts.synth_per_class} samples per class ({len(synth_labels)} classes)")
+        s = synth_set(synth_labels, opts.synth_per_class, opts.seed)
+        parts.append(s)
+        provenance["synthetic"] = {"n": len(s)}
+    if opts.use_real:
+        for name, reader in (("kinivi", read_kinivi), ("thumbs-up", read_thumbs_up), ("asl-ai", read_asl_ai)):
+            try:
+                s = reader(root)
+            except Exception as exc:  # a missing dataset is reported, training continues without it
+                progress(f"skipping {name}: {exc}")
+                continue
+            progress(f"read {name}: {len(s)} samples")
+            parts.append(s)
+            provenance[name] = {"n": len(s)}
+    if opts.use_photos:
+        try:
+            from app.gestures.photos import photo_landmarks
+
+            s, info = photo_landmarks(root, split="train", cache_dir=opts.cache_dir, progress=progress)
+            if len(s):
+                parts.append(s)
+            provenance["photos-train"] = info
+        except Exception as exc:
+            progress(f"photos not used for training: {exc}")
+            provenance["photos-train"] = {"n": 0, "skipped": str(exc)}
+    for d in opts.add_dirs:
+        s = read_sample_dir(Path(d))
+        progress(f"read operator samples {d}: {len(s)}")
+        parts.append(s)
+        provenance[f"operator:{Path(d).name}"] = {"n": len(s)}
+    data = LandmarkSet.concat(parts)
+    known = set(opts.labels)
+    extra = sorted(set(data.labels) - known)
+    if extra:
+        raise ValueError(f"samples carry labels {extra} that are not in the label list {list(opts.labels)}")
+    return data, provenance
+
+
+def _featurise(data: LandmarkSet, opts: TrainOptions, rng: np.random.Generator, *, augment: bool,
+               progress: Callable[[str], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rows, labels, sources = [], [], []
+    n = len(data)
+    for i in range(n):
+        lm = data.landmarks[i]
+        src = data.source[i]
+        copies = [lm]
+        if augment and src != "synthetic":
+            copies += [_augment(lm, rng) for _ in range(opts.real_copies)]
+        for c in copies:
+            use_z = has_depth(c) and rng.random() >= opts.z_dropout
+            rows.append(features(c, use_z=use_z))
+            labels.append(data.labels[i])
+            sources.append(src)
+        if (i + 1) % 20000 == 0:
+            progress(f"features {i + 1}/{n}")
+    return np.array(rows, np.float32).reshape(-1, FEATURE_DIM), np.array(labels, dtype=object), np.array(sources, dtype=object)
+
+
+def _logits(clf, x: np.ndarray) -> np.ndarray:
+    h = x
+    for i, (w, b) in enumerate(zip(clf.coefs_, clf.intercepts_)):
+        h = h @ w + b
+        if i < len(clf.coefs_) - 1:
+            h = np.maximum(h, 0.0)
+    return h
+
+
+def _softmax(z: np.ndarray) -> np.ndarray:
+    z = z - z.max(axis=1, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=1, keepdims=True)
+
+
+def fit_temperature(logits: np.ndarray, y: np.ndarray) -> float:
+    """Temperature minimising the negative log-likelihood on held-out logits (golden-section on log T)."""
+    def nll(log_t: float) -> float:
+        p = _softmax(logits / math.exp(log_t))
+        return float(-np.mean(np.log(np.maximum(p[np.arange(len(y)), y], 1e-12))))
+
+    lo, hi = math.log(0.05), math.log(20.0)
+    g = (math.sqrt(5) - 1) / 2
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = nll(a), nll(b)
+    for _ in range(60):
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = nll(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = nll(b)
+    return float(math.exp(0.5 * (lo + hi)))
+
+
+def expected_calibration_error(p: np.ndarray, y: np.ndarray, bins: int = 15) -> float:
+    conf = p.max(axis=1)
+    right = p.argmax(axis=1) == y
+    edges = np.linspace(0, 1, bins + 1)
+    ece = 0.0
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (conf > lo) & (conf <= hi)
+        if m.any():
+            ece += m.mean() * abs(right[m].mean() - conf[m].mean())
+    return float(ece)
+
+
+def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) -> TrainResult:
+    from sklearn.neural_network import MLPClassifier
+    from threadpoolctl import threadpool_limits
+
+    from app.gestures import onnx_export
+    from app.gestures.reject import RejectRule
+
+    opts.out_dir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(opts.seed)
+    data, provenance = gather(opts, progress)
+    labels = tuple(opts.labels)
+    index = {label: i for i, label in enumerate(labels)}
+    # Group-wise split: near-duplicate video frames stay on one side.
+    calib_mask = np.array([_hash_frac(f"{opts.seed}:{g}") < opts.calib_frac for g in data.group])
+    fit_set, cal_set = data.subset(~calib_mask), data.subset(calib_mask)
+    progress(f"{len(fit_set)} fit samples, {len(cal_set)} calibration samples")
+    x_fit, y_fit_s, _ = _featurise(fit_set, opts, rng, augment=True, progress=progress)
+    x_cal, y_cal_s, src_cal = _featurise(cal_set, opts, rng, augment=False, progress=progress)
+    y_fit = np.array([index[v] for v in y_fit_s])
+    y_cal = np.array([index[v] for v in y_cal_s])
+    mean = x_fit.mean(axis=0)
+    std = x_fit.std(axis=0)
+    inv_std = np.where(std > 1e-6, 1.0 / np.maximum(std, 1e-6), 0.0).astype(np.float32)
+    # Shuffle once with the seed (MLPClassifier shuffles per epoch from its own random_state).
+    order = rng.permutation(len(y_fit))
+    xs = ((x_fit[order] - mean) * inv_std).astype(np.float64)
+    ys = y_fit[order]
+    progress(f"training MLP {FEATURE_DIM}→{'→'.join(map(str, opts.hidden))}→{len(labels)} on {len(ys)} rows")
+    with threadpool_limits(1):
+        clf = MLPClassifier(hidden_layer_sizes=opts.hidden, activation="relu", solver="adam", alpha=opts.alpha,
+                            batch_size=256, learning_rate_init=1e-3, max_iter=opts.max_iter, shuffle=True,
+                            random_state=opts.seed % (2**31), tol=1e-5, n_iter_no_change=opts.max_iter)
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # ConvergenceWarning at max_iter is expected
+            present = np.unique(ys)
+            if len(present) < len(labels):
+                missing = [labels[i] for i in range(len(labels)) if i not in present]
+                raise ValueError(f"no training samples for {missing}")
+            clf.fit(xs, ys)
+        xc = ((x_cal - mean) * inv_std).astype(np.float64)
+        logits_cal = _logits(clf, xc)
+    temperature = fit_temperature(logits_cal, y_cal) if len(y_cal) else 1.0
+    p_raw, p_cal = _softmax(logits_cal), _softmax(logits_cal / temperature)
+    progress(f"temperature {temperature:.3f}: ECE {expected_calibration_error(p_raw, y_cal):.4f} → "
+             f"{expected_calibration_error(p_cal, y_cal):.4f}")
+
+    weights = [w.astype(np.float32) for w in clf.coefs_]
+    biases = [b.astype(np.float32) for b in clf.intercepts_]
+    digest = hashlib.sha256(json.dumps({k: str(v) for k, v in asdict(opts).items() if k not in ("out_dir", "cache_dir")},
+                                       sort_keys=True).encode()).hexdigest()[:16]
+    model = onnx_export.build_model(weights, biases, mean, inv_std, temperature, list(labels), FEATURE_VERSION,
+                                    {"train_options_sha": digest, "hidden": json.dumps(list(opts.hidden))})
+    model_path = opts.out_dir / MODEL_NAME
+    int8_path = opts.out_dir / INT8_NAME
+    onnx_export.save(model, model_path)
+    onnx_export.quantize_int8(model_path, int8_path)
+
+    from app.gestures.classifier import GestureClassifier
+    from app.config.sections.gestures import GesturesConfig
+
+    gcfg = GesturesConfig()
+    vocab = tuple(label for label in labels if label != NONE)
+    rule = RejectRule(vocab, gcfg.min_confidence, gcfg.min_margin, gcfg.max_tilt_deg,
+                      tuple(v for v in gcfg.thumb_referenced if v in vocab),
+                      tuple(v for v in gcfg.orientation_free if v in vocab))
+    metrics: dict = {"labels": list(labels), "feature_version": FEATURE_VERSION, "feature_dim": FEATURE_DIM,
+                     "hidden": list(opts.hidden), "temperature": round(temperature, 6),
+                     "seed": opts.seed, "options_sha": digest, "training_rows": int(len(ys)),
+                     "data": provenance,
+                     "calibration": {"ece_before": round(expected_calibration_error(p_raw, y_cal), 6),
+                                     "ece_after": round(expected_calibration_error(p_cal, y_cal), 6),
+                                     "n": int(len(y_cal))}}
+    from app.gestures.evaluation import gesture_metrics
+
+    for name, path in (("fp32", model_path), ("int8", int8_path)):
+        clf_rt = GestureClassifier(path)
+        probs = clf_rt.predict_features(x_cal)
+        top = probs.argmax(axis=1)
+        per_source = {}
+        for src in sorted(set(src_cal)):
+            m = src_cal == src
+            # Calibration rows come from landmarks with their 2D orientation unknown to the rule
+            # here, so the landmark-level metric applies the probability rules only.
+            preds = [_decide_no_gate(rule, probs[i], labels) for i in np.flatnonzero(m)]
+            per_source[src] = gesture_metrics([labels[v] for v in y_cal[m]], preds)
+            per_source[src].pop("confusion")
+        metrics[f"calibration_{name}"] = {"top1_accuracy": round(float((top == y_cal).mean()), 6) if len(y_cal) else None,
+                                          "per_source": per_source}
+    progress(f"calibration top-1 accuracy fp32 {metrics['calibration_fp32']['top1_accuracy']}, "
+             f"int8 {metrics['calibration_int8']['top1_accuracy']}")
+    if opts.use_photos:
+        try:
+            from app.gestures.photos import evaluate_photos
+
+            for name, path in (("fp32", model_path), ("int8", int8_path)):
+                res = evaluate_photos(path, root=opts.data_root, split="heldout", cache_dir=opts.cache_dir,
+                                      progress=progress)
+                metrics[f"heldout_photos_{name}"] = res
+                if name == "fp32" and opts.write_card:
+                    from app.gestures.evaluation import plot_confusion
+
+                    plot_confusion(res["all"]["confusion"], opts.out_dir / "confusion_heldout_photos.png",
+                                   "held-out photos (perception + classifier + reject), fp32")
+        except Exception as exc:
+            progress(f"held-out photo evaluation skipped: {exc}")
+            metrics["heldout_photos_fp32"] = {"skipped": str(exc)}
+    cal_preds = [_decide_no_gate(rule, p, labels) for p in GestureClassifier(model_path).predict_features(x_cal)]
+    cal_metrics = gesture_metrics([labels[v] for v in y_cal], cal_preds)
+    metrics["calibration_fp32"]["all"] = cal_metrics
+    if opts.write_card:
+        from app.gestures.evaluation import plot_confusion
+
+        plot_confusion(cal_metrics["confusion"], opts.out_dir / "confusion_calibration.png",
+                       "calibration split (landmarks, probability reject only), fp32")
+    (opts.out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+    if opts.write_card:
+        from app.gestures.model_card import write_model_card
+
+        write_model_card(opts.out_dir / "MODEL_CARD.md", metrics, opts)
+    return TrainResult(model_path, int8_path, metrics, labels)
+
+
+def _decide_no_gate(rule, probs: np.ndarray, labels: tuple[str, ...]) -> str:
+    label, _, _, _ = rule.decide(probs, labels, _UPRIGHT)
+    return label
+
+
+# An upright open hand: lets the probability rules be applied without the orientation gate.
+_UPRIGHT = np.zeros((21, 3))
+_UPRIGHT[9] = (0.0, -1.0, 0.0)
+_UPRIGHT[4] = (0.0, -1.0, 0.0)

@@ -1,0 +1,348 @@
+"""The control loop: one process, one thread, a fixed control rate on an injected clock.
+
+Every tick (default 30 Hz, independent of the input rate):
+
+    1. inputs    source.poll(now): the input items whose time has come (Frame, HandsObservation,
+                 GloveSample); live sources hand over only their newest frame
+    2. perceive  camera frames → perception.process; hand traces already are observations
+                 (the operator is chosen with the perception stage's selection rule)
+    3. gestures  each observation → gesture_stage.update; glove samples → glove_recognizer.push
+    4. control   controller.step(ControllerInput(now, newest observation, gestures, events,
+                 telemetry, last input time)) → commands + events + status
+    5. vehicle   vehicle.send(cmd) for each command, then vehicle.poll(now) → vehicle events
+    6. account   the rate keeper times the step; vehicle events, lag events and stage errors go
+                 into the next tick's ControllerInput; observers (recorder, report, HUD, systemd
+                 notify) get a LoopHealth
+
+Live and replay differ only in source, clock and vehicle. With a ReplayClock the loop jumps from
+tick to tick (fast replay, deterministic); with the MonotonicClock it sleeps until each tick.
+
+Failure handling is part of the loop's job, because a crash mid-flight is the worst outcome:
+- a perception/gesture error on one frame is an event ("stage_error"), the frame counts as no
+  observation; the controller's staleness rules take over if it persists;
+- a source that fails (camera unplugged) is an event ("source_error"); inputs stop, the
+  controller sees stale input and hovers, then lands;
+- a controller exception is an event ("controller_error"); the loop itself then commands HOVER,
+  and LAND once the failure has lasted `land_after_s`;
+- a vehicle link error on send is an event ("command_failed").
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Protocol, Sequence
+
+from app.clock import Clock
+from app.errors import SourceError, VehicleError
+from app.messages import (CommandKind, ControllerInput, ControllerOutput, ControllerStatus, Event, Frame,
+                          GestureEvent, GloveSample, HandsObservation, Telemetry, VehicleCommand, VehicleState)
+from app.ratekeeper import RateKeeper
+from app.vehicles.base import Vehicle
+
+log = logging.getLogger(__name__)
+
+SOURCE = "loop"
+_GROUND_STATES = frozenset({VehicleState.LANDED, VehicleState.ARMED, VehicleState.DISCONNECTED})
+
+
+@dataclass(frozen=True)
+class LoopHealth:
+    """What one tick did, for observers (HUD, recorder, report, watchdog notify)."""
+
+    t_s: float
+    tick: int
+    step_s: float                 # wall time the step took (the rate keeper's measurement)
+    mean_step_s: float
+    lagging: bool
+    inputs: tuple[Any, ...]       # items delivered this tick (Frame / HandsObservation / GloveSample)
+    observations: tuple[HandsObservation, ...]
+    gestures: tuple[GestureEvent, ...]
+    commands: tuple[VehicleCommand, ...]
+    events: tuple[Event, ...]     # everything that happened this tick (controller, vehicle, loop)
+    status: ControllerStatus | None
+    telemetry: Telemetry | None
+    last_input_t_s: float | None
+    frames_total: int
+
+
+class LoopObserver:
+    """Attach to the loop without editing it. Called on the loop thread: keep it quick (enqueue)."""
+
+    def on_ready(self) -> None:
+        """The vehicle is connected and the source open; the first tick follows."""
+
+    def on_step(self, health: LoopHealth) -> None:
+        """After every tick."""
+
+    def on_stop(self) -> None:
+        """The loop has ended (source finished, stop requested or an error)."""
+
+
+class OperatorSelector(Protocol):
+    def __call__(self, observation: HandsObservation) -> HandsObservation: ...
+
+
+def default_operator_selector(rule: str = "closest") -> Callable[[HandsObservation], HandsObservation]:
+    """Choose the operator among several hands, with perception's rule when available."""
+    try:
+        from app.perception.selection import select_operator  # type: ignore[import-not-found]
+    except ImportError:
+        select_operator = None
+
+    def select(obs: HandsObservation) -> HandsObservation:
+        if obs.operator_index is not None or not obs.hands:
+            return obs
+        if select_operator is not None:
+            idx = select_operator(list(obs.hands), rule)
+        else:
+            idx = _closest_hand(obs)
+        if idx is None:
+            return obs
+        from dataclasses import replace
+
+        return replace(obs, operator_index=int(idx))
+
+    return select
+
+
+def _closest_hand(obs: HandsObservation) -> int | None:
+    best, best_z = None, math.inf
+    for i, h in enumerate(obs.hands):
+        if h.landmarks_m is None:
+            continue
+        z = float(h.landmarks_m[:, 2].mean())
+        if math.isfinite(z) and z < best_z:
+            best, best_z = i, z
+    if best is None and obs.hands:
+        return 0
+    return best
+
+
+@dataclass
+class LoopStages:
+    """The stages the loop drives. `perception` is needed only for camera sources, `gestures` for
+    hand inputs, `glove` for glove samples."""
+
+    controller: Any
+    gestures: Any | None = None
+    perception: Any | None = None
+    glove: Any | None = None
+    select_operator: Callable[[HandsObservation], HandsObservation] = field(
+        default_factory=lambda: default_operator_selector("closest"))
+
+
+class ControlLoop:
+    def __init__(self, source: Any, stages: LoopStages, vehicle: Vehicle, clock: Clock, *,
+                 rate_hz: float = 30.0, lag_window_steps: int = 30, lag_budget_fraction: float = 0.9,
+                 stopwatch: Clock | None = None, detect_lag: bool = True, land_after_s: float = 10.0,
+                 tail_s: float = 30.0, observers: Sequence[LoopObserver] = ()) -> None:
+        """`stopwatch` times the steps (wall time; default: the MonotonicClock). `detect_lag=False`
+        keeps lag events out of the controller (fast replays, where wall time means nothing).
+        `tail_s`: after a recording ends, keep ticking (the controller sees no input: hover, then
+        land) until the vehicle is on the ground or this long has passed."""
+        from app.clock import MonotonicClock
+
+        self.source = source
+        self.stages = stages
+        self.vehicle = vehicle
+        self.clock = clock
+        self.stopwatch = stopwatch or MonotonicClock()
+        self.detect_lag = detect_lag
+        self.land_after_s = land_after_s
+        self.tail_s = tail_s
+        self.observers: list[LoopObserver] = list(observers)
+        self._rate_args = (rate_hz, lag_window_steps, lag_budget_fraction)
+        self.rate = RateKeeper(*self._rate_args, start_s=clock.now_s())
+        self._pending_events: list[Event] = []
+        self._last_input_t_s: float | None = None
+        self._frames_total = 0
+        self._tick = 0
+        self._controller_failed_since: float | None = None
+        self._loop_landed = False
+        self._source_failed = False
+        self._stop_requested = False
+        self._source_finished_at: float | None = None
+        self.last_status: ControllerStatus | None = None
+
+    # --- control ------------------------------------------------------------------------------
+    def request_stop(self) -> None:
+        """Ask the loop to end after the current tick (signal handlers, the HUD's quit key)."""
+        self._stop_requested = True
+
+    def add_observer(self, observer: LoopObserver) -> None:
+        self.observers.append(observer)
+
+    # --- one tick -----------------------------------------------------------------------------
+    def step(self, now_s: float) -> LoopHealth:
+        t_start = self.stopwatch.now_s()
+        events: list[Event] = []
+        carried = self._pending_events
+        self._pending_events = []
+
+        inputs = self._read_inputs(now_s, events)
+        observations: list[HandsObservation] = []
+        gestures: list[GestureEvent] = []
+        for item in inputs:
+            self._process_input(item, now_s, observations, gestures, events)
+
+        telemetry = self.vehicle.telemetry()
+        inp = ControllerInput(t_s=now_s, observation=observations[-1] if observations else None,
+                              gestures=tuple(gestures), events=tuple(carried), telemetry=telemetry,
+                              last_input_t_s=self._last_input_t_s)
+        out = self._control(inp, events)
+        commands = list(out.commands) if out is not None else self._fallback_commands(now_s)
+        if out is not None:
+            events.extend(out.events)
+            self.last_status = out.status
+
+        for cmd in commands:
+            try:
+                self.vehicle.send(cmd)
+            except VehicleError as exc:
+                events.append(Event(now_s, "command_failed", SOURCE, {"command": cmd.kind.value, "reason": str(exc)}))
+                self._pending_events.append(events[-1])
+        try:
+            vehicle_events = self.vehicle.poll(now_s)
+        except VehicleError as exc:
+            vehicle_events = [Event(now_s, "link_lost", SOURCE, {"reason": str(exc)})]
+        events.extend(vehicle_events)
+        self._pending_events.extend(vehicle_events)
+        self._pending_events.extend(e for e in events if e.type in ("stage_error", "source_error", "source_ended"))
+
+        step_s = self.stopwatch.now_s() - t_start
+        lag = self.rate.record(step_s, now_s)
+        if lag is not None and self.detect_lag:
+            events.append(lag)
+            self._pending_events.append(lag)
+        self._tick += 1
+        return LoopHealth(t_s=now_s, tick=self._tick, step_s=step_s, mean_step_s=self.rate.mean_step_s,
+                          lagging=self.rate.lagging and self.detect_lag, inputs=tuple(inputs),
+                          observations=tuple(observations), gestures=tuple(gestures), commands=tuple(commands),
+                          events=tuple(events), status=self.last_status, telemetry=self.vehicle.telemetry(),
+                          last_input_t_s=self._last_input_t_s, frames_total=self._frames_total)
+
+    def _read_inputs(self, now_s: float, events: list[Event]) -> list[Any]:
+        if self._source_failed:
+            return []
+        try:
+            items = self.source.poll(now_s)
+        except SourceError as exc:
+            self._source_failed = True
+            log.error("input source failed: %s", exc)
+            events.append(Event(now_s, "source_error", SOURCE, {"reason": str(exc)}))
+            return []
+        if self._source_finished_at is None and self.source.finished:
+            self._source_finished_at = now_s
+            events.append(Event(now_s, "source_ended", SOURCE, {"frames": self._frames_total + len(items)}))
+        return items
+
+    def _process_input(self, item: Any, now_s: float, observations: list[HandsObservation],
+                       gestures: list[GestureEvent], events: list[Event]) -> None:
+        self._frames_total += 1
+        self._last_input_t_s = float(item.t_s)
+        try:
+            if isinstance(item, GloveSample):
+                if self.stages.glove is not None:
+                    gestures.extend(self.stages.glove.push(item))
+                return
+            if isinstance(item, Frame):
+                if self.stages.perception is None:
+                    raise RuntimeError("a camera source needs the perception stage")
+                obs = self.stages.perception.process(item)
+            elif isinstance(item, HandsObservation):
+                obs = item
+            else:
+                raise TypeError(f"unknown input item {type(item).__name__}")
+            obs = self.stages.select_operator(obs)
+            observations.append(obs)
+            if self.stages.gestures is not None:
+                gestures.extend(self.stages.gestures.update(obs))
+        except Exception as exc:  # one bad frame must not bring the loop (and the drone) down
+            log.warning("stage error on input %s: %s", getattr(item, "index", getattr(item, "frame_index", "?")), exc)
+            events.append(Event(now_s, "stage_error", SOURCE, {"stage": _stage_name(item), "reason": repr(exc)}))
+
+    def _control(self, inp: ControllerInput, events: list[Event]) -> ControllerOutput | None:
+        try:
+            out = self.stages.controller.step(inp)
+        except Exception as exc:
+            log.error("controller failed: %r", exc)
+            events.append(Event(inp.t_s, "controller_error", SOURCE, {"reason": repr(exc)}))
+            if self._controller_failed_since is None:
+                self._controller_failed_since = inp.t_s
+            return None
+        self._controller_failed_since = None
+        self._loop_landed = False
+        return out
+
+    def _fallback_commands(self, now_s: float) -> list[VehicleCommand]:
+        """The controller is broken: hover, and land once it has been broken for land_after_s."""
+        assert self._controller_failed_since is not None
+        if not self._loop_landed and now_s - self._controller_failed_since >= self.land_after_s:
+            self._loop_landed = True
+            return [VehicleCommand(now_s, CommandKind.LAND)]
+        if self._loop_landed:
+            return []
+        return [VehicleCommand(now_s, CommandKind.HOVER)]
+
+    # --- the run ------------------------------------------------------------------------------
+    def _on_ground(self) -> bool:
+        try:
+            return self.vehicle.telemetry().state in _GROUND_STATES
+        except Exception:
+            return False
+
+    def run(self, max_duration_s: float | None = None) -> None:
+        """Connect, open, tick until the source ends and the vehicle is down (or the tail runs out),
+        a stop is requested, or `max_duration_s` passes."""
+        t0 = self.clock.now_s()
+        self.vehicle.connect(t0)
+        try:
+            self.source.open(t0)
+            try:
+                for obs in self.observers:
+                    obs.on_ready()
+                self.rate = RateKeeper(*self._rate_args, start_s=t0)
+                while not self._stop_requested:
+                    tick_s = self.rate.next_tick_s()
+                    self.clock.sleep_until(tick_s)
+                    now = max(self.clock.now_s(), tick_s)
+                    health = self.step(now)
+                    for obs in self.observers:
+                        obs.on_step(health)
+                    self.rate.advance(self.clock.now_s())
+                    if max_duration_s is not None and now - t0 >= max_duration_s:
+                        break
+                    ended_at = self._source_finished_at
+                    if self._source_failed and self.source.finished:
+                        ended_at = ended_at if ended_at is not None else now
+                    if ended_at is not None:
+                        if now - ended_at >= self.tail_s:
+                            log.warning("replay tail of %.1f s over; the vehicle is still %s", self.tail_s,
+                                        self.vehicle.telemetry().state.value)
+                            break
+                        if self._on_ground() and not self._pending_events and now > ended_at:
+                            break
+            finally:
+                self.source.close()
+        finally:
+            for obs in self.observers:
+                try:
+                    obs.on_stop()
+                except Exception as exc:  # an observer must not hide the loop's own outcome
+                    log.error("observer on_stop failed: %s", exc)
+            self.vehicle.close()
+
+
+def _stage_name(item: Any) -> str:
+    if isinstance(item, Frame):
+        return "perception"
+    if isinstance(item, GloveSample):
+        return "glove"
+    return "gestures"
+
+
+def iter_commands(healths: Iterable[LoopHealth]) -> Iterable[VehicleCommand]:
+    for h in healths:
+        yield from h.commands

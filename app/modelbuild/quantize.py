@@ -1,0 +1,116 @@
+"""Static int8 quantization (QDQ, U8S8, per-channel weights) from *stored* calibration ranges.
+
+Calibration (running real hand crops through the fp32 model to find each activation's range)
+happens once, on a developer machine that has the photos (`handpilot models calibrate`). The
+ranges are committed as numbers in models/calibration/<model>.json. The build feeds those
+numbers straight to onnxruntime's QDQ quantizer — the same quantizer `quantize_static` uses
+after its calibrator — so any machine produces the same int8 model, byte for byte, without the
+photos and without running a calibration pass.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.errors import ModelError
+
+CALIBRATION_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class QuantSettings:
+    """What the manifest records; changing any field changes the int8 artifacts."""
+
+    format: str = "QDQ"
+    activation_type: str = "QUInt8"   # U8S8: uint8 activations ...
+    weight_type: str = "QInt8"        # ... int8 weights (S8S8 and dynamic were slower and less accurate)
+    per_channel: bool = True
+    reduce_range: bool = False
+    calibrate_method: str = "MinMax"
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+DEFAULT_SETTINGS = QuantSettings()
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Per-tensor activation ranges for one fp32 model."""
+
+    model: str                 # e.g. "hand_landmark_full"
+    fp32_sha256: str           # the fp32 ONNX these ranges were measured on (tensor names must match)
+    method: str
+    ranges: dict[str, tuple[float, float]]
+    source: dict[str, Any]     # provenance: data set, number of crops, crop recipe
+
+    def to_json(self) -> str:
+        doc = {"format": CALIBRATION_FORMAT, "model": self.model, "fp32_sha256": self.fp32_sha256,
+               "method": self.method, "source": self.source,
+               # float() of a float32 is exact and json writes the shortest repr that round-trips.
+               "ranges": {k: [float(lo), float(hi)] for k, (lo, hi) in sorted(self.ranges.items())}}
+        return json.dumps(doc, indent=1, sort_keys=True) + "\n"
+
+    @staticmethod
+    def load(path: Path) -> "Calibration":
+        try:
+            doc = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise ModelError(f"calibration file {path} is missing (regenerate with `handpilot models calibrate`)")
+        except (OSError, ValueError) as exc:
+            raise ModelError(f"calibration file {path} is unreadable: {exc}") from exc
+        try:
+            if doc.get("format") != CALIBRATION_FORMAT:
+                raise ModelError(f"calibration file {path}: format {doc.get('format')!r}, expected {CALIBRATION_FORMAT}")
+            ranges = {}
+            for k, v in doc["ranges"].items():
+                lo, hi = float(v[0]), float(v[1])
+                if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+                    raise ModelError(f"calibration file {path}: bad range for {k!r}: {v}")
+                ranges[str(k)] = (lo, hi)
+            return Calibration(model=str(doc["model"]), fp32_sha256=str(doc["fp32_sha256"]),
+                               method=str(doc["method"]), ranges=ranges, source=dict(doc.get("source", {})))
+        except (KeyError, TypeError, IndexError) as exc:
+            raise ModelError(f"calibration file {path} is malformed: {exc}") from exc
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def quantize_with_ranges(fp32_bytes: bytes, calib: Calibration, settings: QuantSettings = DEFAULT_SETTINGS) -> bytes:
+    """The int8 QDQ model (serialized) for `fp32_bytes`, using the stored ranges only."""
+    import onnx
+    from onnxruntime.quantization import QuantType
+    from onnxruntime.quantization.calibrate import CalibrationMethod, TensorData, TensorsData
+    from onnxruntime.quantization.qdq_quantizer import QDQQuantizer
+    from onnxruntime.quantization.quant_utils import save_and_reload_model_with_shape_infer
+    from onnxruntime.quantization.registry import QDQRegistry, QLinearOpsRegistry
+
+    if sha256_bytes(fp32_bytes) != calib.fp32_sha256:
+        raise ModelError(f"calibration for {calib.model} was measured on a different fp32 model "
+                         f"(sha256 {calib.fp32_sha256[:12]}…, this one {sha256_bytes(fp32_bytes)[:12]}…): "
+                         "the converter changed; regenerate with `handpilot models calibrate`")
+    if settings.format != "QDQ" or settings.calibrate_method != calib.method:
+        raise ModelError(f"quantization settings {settings} do not match calibration method {calib.method}")
+
+    model = onnx.load_from_string(fp32_bytes)
+    model = save_and_reload_model_with_shape_infer(model)
+    tensors = TensorsData(CalibrationMethod[calib.method], {
+        name: TensorData(lowest=np.array(lo, dtype=np.float32), highest=np.array(hi, dtype=np.float32))
+        for name, (lo, hi) in sorted(calib.ranges.items())})
+    op_types = sorted(set(QLinearOpsRegistry) | set(QDQRegistry))
+    quantizer = QDQQuantizer(model, settings.per_channel, settings.reduce_range,
+                             getattr(QuantType, settings.weight_type), getattr(QuantType, settings.activation_type),
+                             tensors, [], [], op_types, {})
+    quantizer.quantize_model()
+    out = quantizer.model.model
+    # The shape-inference pass stamps metadata that differs by onnxruntime version only; keep ours.
+    return out.SerializeToString()

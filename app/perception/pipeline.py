@@ -1,0 +1,185 @@
+"""Perception: Frame → HandsObservation (palm detector, landmarks, tracking, depth, operator).
+
+    perception = build_perception(cfg)          # loads the ONNX models once (ModelError if missing)
+    obs = perception.process(frame)             # up to cfg.perception.max_hands hands
+
+Stages per frame: [palm detection on the letterboxed frame, unless tracking holds] → for each
+region: rotated 224-px crop → landmark model → presence check → projection to the image →
+next region (tracking) → depth (aligned depth image, or hand-size estimate without one) →
+operator selection. Timing is only taken when a `timer` is injected (the benchmark passes
+time.perf_counter); the stage itself never reads a clock.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from app.config.sections.perception import PerceptionConfig
+from app.errors import ModelError
+from app.messages import DepthSource, Frame, Hand, HandsObservation, Intrinsics
+from app.perception.crops import NormRect, landmarks_to_rect, palm_to_rect
+from app.perception.depth import (DepthParams, assumed_intrinsics, measured_depth, size_estimate_depth)
+from app.perception.handedness import person_handedness
+from app.perception.image import prepare_image
+from app.perception.landmark import LandmarkModel
+from app.perception.palm import PalmDetector
+from app.perception.selection import select_operator
+from app.perception.sessions import SessionOptions
+from app.perception.tracker import RegionTracker
+
+log = logging.getLogger(__name__)
+
+STAGES = ("pre", "palm", "landmark", "post")
+
+
+def model_paths(cfg: PerceptionConfig, models_root: Path | None = None) -> tuple[Path, Path]:
+    from app.paths import models_dir
+
+    root = Path(cfg.models_dir) if cfg.models_dir else (models_root or models_dir())
+    folder = root / "mediapipe"
+    palm = folder / f"palm_detection_{cfg.model}.onnx"
+    suffix = "_int8" if cfg.precision == "int8" else ""
+    lm = folder / f"hand_landmark_{cfg.model}{suffix}.onnx"
+    missing = [p for p in (palm, lm) if not p.is_file()]
+    if missing:
+        raise ModelError(f"model file{'s' if len(missing) > 1 else ''} "
+                         f"{', '.join(str(p) for p in missing)} not found: run `handpilot models build`")
+    return palm, lm
+
+
+@dataclass
+class StageTimes:
+    """Seconds spent per stage in the last process() call (only filled when a timer is injected)."""
+
+    pre: float = 0.0
+    palm: float = 0.0
+    landmark: float = 0.0
+    post: float = 0.0
+    detection_frame: bool = False
+
+
+class OnnxPerception:
+    def __init__(self, cfg: PerceptionConfig, *, models_root: Path | None = None,
+                 timer: Callable[[], float] | None = None) -> None:
+        self.cfg = cfg
+        palm_path, lm_path = model_paths(cfg, models_root)
+        opts = SessionOptions(providers=tuple(cfg.providers), intra_op_threads=cfg.intra_op_threads,
+                              allow_spinning=cfg.allow_spinning)
+        self.palm = PalmDetector(palm_path, opts, min_score=cfg.palm_min_score)
+        self.landmarks = LandmarkModel(lm_path, opts)
+        self.tracker = RegionTracker(cfg.max_hands, cfg.redetect_interval_frames)
+        self.depth_params = DepthParams(window_radius_px=cfg.depth_window_radius_px,
+                                        min_depth_m=cfg.min_depth_m, max_depth_m=cfg.max_depth_m,
+                                        window_outlier_m=cfg.depth_window_outlier_m,
+                                        hand_span_m=cfg.hand_depth_span_m,
+                                        min_palm_points=cfg.min_palm_depth_points,
+                                        assumed_hfov_deg=cfg.assumed_hfov_deg)
+        self.timer = timer
+        self.times = StageTimes()
+        self._warned: set[str] = set()
+
+    def reset(self) -> None:
+        self.tracker.reset()
+
+    # -- timing helpers (no-ops without a timer) --
+    def _tick(self) -> float:
+        return self.timer() if self.timer is not None else 0.0
+
+    def _add(self, stage: str, t0: float) -> float:
+        if self.timer is None:
+            return 0.0
+        t1 = self.timer()
+        setattr(self.times, stage, getattr(self.times, stage) + (t1 - t0))
+        return t1
+
+    def _warn_once(self, key: str, msg: str, *args) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            log.warning(msg, *args)
+
+    def process(self, frame: Frame) -> HandsObservation:
+        self.times = StageTimes()
+        t = self._tick()
+        prepared = prepare_image(frame.color_bgr)
+        if prepared is None:
+            self.tracker.reset()
+            return HandsObservation(frame.t_s, frame.index, (), frame.intrinsics, None)
+        image, scale = prepared
+        h, w = image.shape[:2]
+        self.tracker.begin_frame(w, h)
+        t = self._add("pre", t)
+
+        detect = self.cfg.static_image_mode or self.tracker.needs_detection()
+        self.times.detection_frame = detect
+        regions: list[NormRect] = [] if self.cfg.static_image_mode else list(self.tracker.regions)
+        if detect:
+            tensor, lb = self.palm.preprocess(image)
+            t = self._add("pre", t)
+            raw_boxes, raw_logits = self.palm.infer(tensor)
+            t = self._add("palm", t)
+            palms = self.palm.postprocess(raw_boxes, raw_logits, lb, max_out=self.cfg.max_hands)
+            new = [palm_to_rect(p.box, p.keypoints, w, h) for p in palms]
+            regions = self.tracker.merge_detections(new) if not self.cfg.static_image_mode else new
+            t = self._add("post", t)
+
+        found = []
+        for region in regions:
+            crop = self.landmarks.preprocess(image, region)
+            t = self._add("pre", t)
+            outputs = self.landmarks.infer(crop)
+            t = self._add("landmark", t)
+            res = self.landmarks.postprocess(outputs, crop)
+            if res.presence >= self.cfg.presence_threshold and np.isfinite(res.landmarks_norm).all():
+                found.append((res, landmarks_to_rect(res.landmarks_norm, w, h)))
+            t = self._add("post", t)
+
+        kept = self.tracker.end_frame([(r.presence, nxt) for r, nxt in found], detect)
+        if self.cfg.static_image_mode:
+            self.tracker.reset()
+        hands = tuple(self._make_hand(found[i][0], frame, w, h, scale) for i in kept)
+        op = select_operator(hands, self.cfg.operator_selection) if hands else None
+        self._add("post", t)
+        return HandsObservation(frame.t_s, frame.index, hands, frame.intrinsics, op)
+
+    def _make_hand(self, res, frame: Frame, w: int, h: int, scale: float) -> Hand:
+        px = np.empty((21, 3))
+        px[:, 0] = res.landmarks_norm[:, 0] * w / scale
+        px[:, 1] = res.landmarks_norm[:, 1] * h / scale
+        px[:, 2] = res.landmarks_norm[:, 2] * w / scale
+        label, hscore = person_handedness(res.left_prob, self.cfg.mirrored_camera)
+        depth = self._depth(frame, px, res.world_m)
+        return Hand(landmarks_m=depth.landmarks_m, handedness=label, score=float(res.presence),
+                    landmarks_px=px, depth_source=depth.source, depth_valid=depth.valid,
+                    handedness_score=float(hscore))
+
+    def _depth(self, frame: Frame, px: np.ndarray, world_m: np.ndarray):
+        orig_h, orig_w = (frame.color_bgr.shape[:2])
+        intr = frame.intrinsics
+        if intr is None or intr.fx_px <= 0 or intr.fy_px <= 0:
+            intr = assumed_intrinsics(orig_w, orig_h, self.cfg.assumed_hfov_deg)
+        d = frame.depth_m
+        if d is None:
+            return size_estimate_depth(px, world_m, intr, self.depth_params)
+        if not isinstance(d, np.ndarray) or d.ndim != 2 or d.shape != (orig_h, orig_w):
+            self._warn_once("depth_shape", "depth image shape %s does not match the colour image %s: "
+                            "depth reported invalid", getattr(d, "shape", None), (orig_h, orig_w))
+            res = None
+        else:
+            res = measured_depth(d, px, world_m, intr, self.depth_params)
+        if res is not None and res.source is DepthSource.MEASURED:
+            return res
+        if self.cfg.depth_fallback == "size_estimate":
+            return size_estimate_depth(px, world_m, intr, self.depth_params)
+        from app.perception.depth import HandDepth
+        return res if res is not None else HandDepth(None, np.zeros(21, dtype=bool), DepthSource.INVALID, None)
+
+
+def build_perception(cfg, *, timer: Callable[[], float] | None = None) -> OnnxPerception:
+    """From the whole AppConfig (or just its PerceptionConfig)."""
+    pcfg = cfg.perception if hasattr(cfg, "perception") else cfg
+    return OnnxPerception(pcfg, timer=timer)

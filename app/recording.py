@@ -1,0 +1,448 @@
+"""Session logs: what a run saw and did, in MCAP (JSON-encoded channels), readable by replay.
+
+Why MCAP: it is the log container robotics tools open directly (Foxglove Studio, `mcap` CLI,
+ROS 2 rosbag2 storage plugin), it is indexed (seek by time and topic), crash-tolerant (a log cut
+off by a power loss still reads up to the last chunk), and its Python package is small.
+
+Channels (message encoding "json", schema encoding "jsonschema"; times in loop seconds, the
+MCAP log_time is the same in nanoseconds):
+
+    /input/hands          every input frame's hands (perception output or trace line):
+                          {"t", "frame_index", "operator_index", "hands": [{"landmarks_m", "handedness",
+                          "score", "depth_source"}], "intrinsics"?}  (same hand fields as a hand trace)
+    /input/color          foxglove.CompressedImage, JPEG of the colour image
+    /input/depth          foxglove.CompressedImage, 16-bit PNG of the aligned depth in millimetres
+    /input/camera_info    {"t", "frame_index", "intrinsics", "depth_unit_m": 0.001}
+    /input/glove          {"t", "counter", "accel_g": 6x3, "gyro_deg_s": 6x3}
+    /gestures             {"t", "label", "confidence", "source"}
+    /events               Event.to_json(): {"t", "type", "source"?, ...detail}
+    /vehicle/commands     VehicleCommand.to_json(): {"t", "kind", "vx_m_s", "vy_m_s", "vz_m_s", "yaw_rate_deg_s"}
+    /vehicle/telemetry    {"t", "state", "link_ok", "altitude_m", "battery_pct", "position_m", "yaw_deg", ...}
+    /controller/status    ControllerStatus.to_json() every control tick (modes, channels, setpoint, safety)
+    /loop/health          {"t", "step_ms", "mean_step_ms", "lagging"} every control tick
+
+Metadata record "session": handpilot version, source description, vehicle kind, the effective
+config as YAML.
+
+Writing never happens inside a loop step: `SessionWriter` takes objects on a queue and a writer
+thread serialises, compresses images and writes. In live mode a full queue drops camera images
+first (counted in the "recording" metadata at close) rather than stalling the loop; replays block
+instead, so a recorded replay is complete.
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import json
+import logging
+import math
+import queue
+import threading
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import numpy as np
+
+from app.errors import HandPilotError
+from app.messages import (ControllerStatus, DepthSource, Event, Frame, GestureEvent, GloveSample, Hand,
+                          HandsObservation, Intrinsics, Telemetry, VehicleCommand)
+
+log = logging.getLogger(__name__)
+
+T_HANDS = "/input/hands"
+T_COLOR = "/input/color"
+T_DEPTH = "/input/depth"
+T_CAMERA_INFO = "/input/camera_info"
+T_GLOVE = "/input/glove"
+T_GESTURES = "/gestures"
+T_EVENTS = "/events"
+T_COMMANDS = "/vehicle/commands"
+T_TELEMETRY = "/vehicle/telemetry"
+T_STATUS = "/controller/status"
+T_HEALTH = "/loop/health"
+
+DEPTH_UNIT_M = 0.001
+JPEG_QUALITY = 90
+# Queue depth between the loop and the writer thread (items); about 3 s of a 30 Hz camera session.
+_QUEUE_ITEMS = 512
+
+_COMPRESSED_IMAGE_SCHEMA = {
+    "title": "foxglove.CompressedImage",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
+                                                       "nsec": {"type": "integer", "minimum": 0}}},
+        "frame_id": {"type": "string"},
+        "data": {"type": "string", "contentEncoding": "base64"},
+        "format": {"type": "string"},
+    },
+}
+_SCHEMAS = {T_COLOR: ("foxglove.CompressedImage", _COMPRESSED_IMAGE_SCHEMA),
+            T_DEPTH: ("foxglove.CompressedImage", _COMPRESSED_IMAGE_SCHEMA)}
+
+
+class RecordingError(HandPilotError):
+    """A session log cannot be written or read."""
+
+
+def _ns(t_s: float) -> int:
+    return max(0, int(round(t_s * 1e9)))
+
+
+def _fin(v: float | None, nd: int = 6) -> float | None:
+    if v is None:
+        return None
+    v = float(v)
+    return round(v, nd) if math.isfinite(v) else None
+
+
+# --- message → JSON ----------------------------------------------------------------------------
+def hand_json(hand: Hand) -> dict[str, Any]:
+    lm = None
+    if hand.landmarks_m is not None:
+        lm = [[_fin(v, 5) for v in row] for row in np.asarray(hand.landmarks_m, dtype=np.float64)]
+    return {"landmarks_m": lm, "handedness": hand.handedness, "score": _fin(hand.score, 4),
+            "depth_source": hand.depth_source.value}
+
+
+def observation_json(obs: HandsObservation) -> dict[str, Any]:
+    out: dict[str, Any] = {"t": _fin(obs.t_s), "frame_index": int(obs.frame_index),
+                           "operator_index": obs.operator_index, "hands": [hand_json(h) for h in obs.hands]}
+    if obs.intrinsics is not None:
+        out["intrinsics"] = obs.intrinsics.to_dict()
+    return out
+
+
+def telemetry_json(t: Telemetry) -> dict[str, Any]:
+    return {"t": _fin(t.t_s), "state": t.state.value, "link_ok": t.link_ok, "altitude_m": _fin(t.altitude_m),
+            "battery_pct": _fin(t.battery_pct, 3),
+            "position_m": None if t.position_m is None else [_fin(v) for v in t.position_m],
+            "yaw_deg": _fin(t.yaw_deg), "roll_deg": _fin(t.roll_deg), "pitch_deg": _fin(t.pitch_deg),
+            "flight_time_s": _fin(t.flight_time_s, 3)}
+
+
+def status_json(status: ControllerStatus, t_s: float) -> dict[str, Any]:
+    to_json = getattr(status, "to_json", None)
+    if callable(to_json):
+        out = to_json()
+        if not out.get("t"):
+            out["t"] = _fin(t_s)
+        return out
+    ch = status.channels
+    return {"t": _fin(t_s), "mode": status.mode, "flight_state": status.flight_state,
+            "speed_level": status.speed_level,
+            "channels": {"roll_norm": _fin(ch.roll_norm), "pitch_norm": _fin(ch.pitch_norm),
+                         "yaw_norm": _fin(ch.yaw_norm), "throttle_norm": _fin(ch.throttle_norm)},
+            "active_safety": list(status.active_safety), "action": status.action}
+
+
+def gesture_json(g: GestureEvent) -> dict[str, Any]:
+    return {"t": _fin(g.t_s), "label": g.label, "confidence": _fin(g.confidence, 4), "source": g.source}
+
+
+def glove_json(s: GloveSample) -> dict[str, Any]:
+    return {"t": _fin(s.t_s), "counter": int(s.counter),
+            "accel_g": np.round(np.asarray(s.accel_g, dtype=np.float64), 5).tolist(),
+            "gyro_deg_s": np.round(np.asarray(s.gyro_deg_s, dtype=np.float64), 4).tolist()}
+
+
+def _compressed_image(t_s: float, data: bytes, fmt: str, frame_id: str) -> dict[str, Any]:
+    ns = _ns(t_s)
+    return {"timestamp": {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}, "frame_id": frame_id,
+            "data": base64.b64encode(data).decode("ascii"), "format": fmt}
+
+
+class SessionWriter:
+    """Thread-backed MCAP writer. `put(topic, t_s, obj)` never does I/O in the caller's thread."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, str] | None = None, live: bool = True,
+                 record_images: bool = True, jpeg_quality: int = JPEG_QUALITY) -> None:
+        from mcap.writer import CompressionType, Writer  # noqa: PLC0415
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._fh = self.path.open("wb")
+        except OSError as exc:
+            raise RecordingError(f"cannot write session log {self.path}: {exc.strerror or exc}") from exc
+        try:
+            compression = CompressionType.ZSTD
+            import zstandard  # noqa: F401,PLC0415
+        except ImportError:
+            compression = CompressionType.LZ4
+            try:
+                import lz4  # noqa: F401,PLC0415
+            except ImportError:
+                compression = CompressionType.NONE
+        self._writer = Writer(self._fh, compression=compression)
+        from app import __version__
+
+        self._writer.start(profile="", library=f"handpilot {__version__}")
+        self._channels: dict[str, int] = {}
+        self._json_schema_id = self._writer.register_schema(
+            name="handpilot.json", encoding="jsonschema", data=json.dumps({"type": "object"}).encode())
+        self._schema_ids: dict[str, int] = {}
+        self._live = live
+        self.record_images = record_images
+        self.jpeg_quality = int(jpeg_quality)
+        self._queue: queue.Queue = queue.Queue(maxsize=_QUEUE_ITEMS)
+        self._seq: dict[str, int] = {}
+        self.dropped = 0
+        self.written = 0
+        self._error: BaseException | None = None
+        if metadata:
+            self._writer.add_metadata("session", {str(k): str(v) for k, v in metadata.items()})
+        self._thread = threading.Thread(target=self._run, name="session-writer", daemon=True)
+        self._thread.start()
+        self._closed = False
+
+    # --- producer side (loop thread) ----------------------------------------------------------
+    def put(self, topic: str, t_s: float, obj: Any) -> None:
+        if self._closed:
+            return
+        item = (topic, float(t_s), obj)
+        if self._live:
+            try:
+                self._queue.put_nowait(item)
+            except queue.Full:
+                self.dropped += 1  # never stall a live loop on the disk
+        else:
+            self._queue.put(item)
+
+    def put_frame(self, frame: Frame) -> None:
+        if self.record_images:
+            self.put(T_COLOR, frame.t_s, frame)
+
+    # --- writer thread ------------------------------------------------------------------------
+    def _channel(self, topic: str) -> int:
+        cid = self._channels.get(topic)
+        if cid is None:
+            schema = _SCHEMAS.get(topic)
+            if schema is None:
+                sid = self._json_schema_id
+            else:
+                sid = self._schema_ids.get(schema[0])
+                if sid is None:
+                    sid = self._writer.register_schema(name=schema[0], encoding="jsonschema",
+                                                       data=json.dumps(schema[1]).encode())
+                    self._schema_ids[schema[0]] = sid
+            cid = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+            self._channels[topic] = cid
+        return cid
+
+    def _write(self, topic: str, t_s: float, payload: dict[str, Any]) -> None:
+        data = json.dumps(payload, separators=(",", ":"), allow_nan=False).encode("utf-8")
+        seq = self._seq.get(topic, 0)
+        self._seq[topic] = seq + 1
+        self._writer.add_message(channel_id=self._channel(topic), log_time=_ns(t_s), data=data,
+                                 publish_time=_ns(t_s), sequence=seq)
+        self.written += 1
+
+    def _write_frame(self, frame: Frame) -> None:
+        import cv2  # noqa: PLC0415
+
+        if frame.color_bgr is not None:
+            ok, jpg = cv2.imencode(".jpg", frame.color_bgr, [int(cv2.IMWRITE_JPEG_QUALITY), self.jpeg_quality])
+            if ok:
+                self._write(T_COLOR, frame.t_s, _compressed_image(frame.t_s, jpg.tobytes(), "jpeg", "color"))
+        if frame.depth_m is not None:
+            mm = np.nan_to_num(np.asarray(frame.depth_m, dtype=np.float32) / DEPTH_UNIT_M, nan=0.0, posinf=0.0,
+                               neginf=0.0)
+            depth_u16 = np.clip(np.round(mm), 0, 65535).astype(np.uint16)
+            ok, png = cv2.imencode(".png", depth_u16)
+            if ok:
+                self._write(T_DEPTH, frame.t_s, _compressed_image(frame.t_s, png.tobytes(), "png", "depth_mm"))
+        self._write(T_CAMERA_INFO, frame.t_s, {
+            "t": _fin(frame.t_s), "frame_index": int(frame.index),
+            "intrinsics": None if frame.intrinsics is None else frame.intrinsics.to_dict(),
+            "depth_unit_m": DEPTH_UNIT_M})
+
+    def _serialise(self, topic: str, t_s: float, obj: Any) -> None:
+        if isinstance(obj, Frame):
+            self._write_frame(obj)
+        elif isinstance(obj, HandsObservation):
+            self._write(topic, t_s, observation_json(obj))
+        elif isinstance(obj, VehicleCommand):
+            self._write(topic, t_s, obj.to_json())
+        elif isinstance(obj, Event):
+            self._write(topic, t_s, _jsonable(obj.to_json()))
+        elif isinstance(obj, GestureEvent):
+            self._write(topic, t_s, gesture_json(obj))
+        elif isinstance(obj, Telemetry):
+            self._write(topic, t_s, telemetry_json(obj))
+        elif isinstance(obj, ControllerStatus):
+            self._write(topic, t_s, _jsonable(status_json(obj, t_s)))
+        elif isinstance(obj, GloveSample):
+            self._write(topic, t_s, glove_json(obj))
+        elif isinstance(obj, dict):
+            self._write(topic, t_s, _jsonable(obj))
+        else:
+            raise TypeError(f"cannot record {type(obj).__name__} on {topic}")
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            if self._error is not None:
+                continue  # keep draining so producers never block
+            try:
+                self._serialise(*item)
+            except BaseException as exc:  # reported at close(); the flight goes on without a log
+                log.error("session log %s: writing stopped: %s", self.path, exc)
+                self._error = exc
+
+    def close(self, extra_metadata: dict[str, str] | None = None) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._queue.put(None)
+        self._thread.join()
+        try:
+            meta = {"written": str(self.written), "dropped": str(self.dropped)}
+            meta.update(extra_metadata or {})
+            self._writer.add_metadata("recording", meta)
+            self._writer.finish()
+        finally:
+            self._fh.close()
+        if self._error is not None:
+            raise RecordingError(f"session log {self.path} is incomplete: {self._error}") from self._error
+
+    def __enter__(self) -> "SessionWriter":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _jsonable(obj: Any) -> Any:
+    """Make event details JSON-safe (NaN → None, tuples → lists, enums → values, numpy → Python)."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, (np.floating,)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if hasattr(obj, "value") and not isinstance(obj, (str, int, float, bool)):
+        return obj.value
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return _jsonable(dataclasses.asdict(obj))
+    return obj
+
+
+# --- reading -----------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class SessionMessage:
+    topic: str
+    t_s: float
+    data: dict[str, Any]
+
+
+class SessionReader:
+    """Read a session log: messages by channel, metadata, and the inputs as loop messages."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise RecordingError(f"session log not found: {self.path}")
+
+    def _reader(self, fh: Any) -> Any:
+        from mcap.reader import make_reader  # noqa: PLC0415
+
+        return make_reader(fh)
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        try:
+            with self.path.open("rb") as fh:
+                return {m.name: dict(m.metadata) for m in self._reader(fh).iter_metadata()}
+        except Exception as exc:  # mcap raises several types for a truncated/corrupt file
+            raise RecordingError(f"{self.path}: cannot read session metadata: {exc}") from exc
+
+    def topics(self) -> dict[str, int]:
+        """Message count per topic."""
+        try:
+            with self.path.open("rb") as fh:
+                summary = self._reader(fh).get_summary()
+        except Exception as exc:
+            raise RecordingError(f"{self.path}: not a readable MCAP session log: {exc}") from exc
+        if summary is None or summary.statistics is None:
+            counts: dict[str, int] = {}
+            for m in self.messages():
+                counts[m.topic] = counts.get(m.topic, 0) + 1
+            return counts
+        return {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
+
+    def messages(self, topics: str | Iterable[str] | None = None) -> Iterator[SessionMessage]:
+        """Messages in log-time order, optionally only the given topics."""
+        if isinstance(topics, str):
+            topics = [topics]
+        topics = None if topics is None else list(topics)
+        try:
+            with self.path.open("rb") as fh:
+                for _schema, channel, message in self._reader(fh).iter_messages(topics=topics):
+                    data = json.loads(message.data)
+                    yield SessionMessage(channel.topic, message.log_time / 1e9, data)
+        except RecordingError:
+            raise
+        except Exception as exc:
+            raise RecordingError(f"{self.path}: cannot read session log: {exc}") from exc
+
+    def has(self, topic: str) -> bool:
+        return self.topics().get(topic, 0) > 0
+
+    def iter_observations(self) -> Iterator[HandsObservation]:
+        """The recorded hands per input frame (replay these to skip the image models)."""
+        for m in self.messages(T_HANDS):
+            d = m.data
+            hands = []
+            for h in d.get("hands", []):
+                lm = h.get("landmarks_m")
+                arr = None
+                if lm is not None:
+                    arr = np.asarray([[np.nan if v is None else v for v in row] for row in lm], dtype=np.float64)
+                    if not np.all(np.isfinite(arr)):
+                        arr = None
+                src = DepthSource(h.get("depth_source", DepthSource.TRACE.value))
+                if arr is None:
+                    src = DepthSource.INVALID
+                hands.append(Hand(landmarks_m=arr, handedness=h.get("handedness", "Right"),
+                                  score=float(h.get("score") or 0.0), depth_source=src))
+            intr = Intrinsics.from_dict(d["intrinsics"]) if d.get("intrinsics") else None
+            yield HandsObservation(t_s=float(d.get("t", m.t_s)), frame_index=int(d.get("frame_index", 0)),
+                                   hands=tuple(hands), intrinsics=intr, operator_index=None)
+
+    def iter_frames(self) -> Iterator[Frame]:
+        """Recorded camera frames (colour decoded from JPEG, depth from PNG-16), in order."""
+        import cv2  # noqa: PLC0415
+
+        pending: dict[int, dict[str, Any]] = {}
+        for m in self.messages([T_COLOR, T_DEPTH, T_CAMERA_INFO]):
+            key = _ns(m.t_s)
+            slot = pending.setdefault(key, {})
+            if m.topic == T_CAMERA_INFO:
+                slot["info"] = m.data
+                # camera_info is written last for each frame: the frame is complete.
+                color = slot.get("color")
+                depth = slot.get("depth")
+                info = slot["info"]
+                img = None
+                if color is not None:
+                    img = cv2.imdecode(np.frombuffer(base64.b64decode(color["data"]), np.uint8), cv2.IMREAD_COLOR)
+                depth_m = None
+                if depth is not None:
+                    raw = cv2.imdecode(np.frombuffer(base64.b64decode(depth["data"]), np.uint8), cv2.IMREAD_UNCHANGED)
+                    depth_m = raw.astype(np.float32) * np.float32(info.get("depth_unit_m", DEPTH_UNIT_M))
+                intr = Intrinsics.from_dict(info["intrinsics"]) if info.get("intrinsics") else None
+                pending.pop(key, None)
+                yield Frame(t_s=m.t_s, index=int(info.get("frame_index", 0)), color_bgr=img, depth_m=depth_m,
+                            intrinsics=intr)
+            else:
+                slot["color" if m.topic == T_COLOR else "depth"] = m.data

@@ -1,0 +1,155 @@
+"""Replay a trace or recording through the loop into a vehicle, and the JSON report it writes.
+
+Report (names are stable: other checks read them):
+
+    {"frames": n,                    input frames delivered to the loop
+     "duration_s": s,                loop time from the first to the last tick
+     "events": [{"t", "type", ...}], every event (controller, vehicle, loop) and every debounced
+                                     gesture (type "gesture", with label, confidence, source)
+     "commands": [{"t", "kind", "vx_m_s", "vy_m_s", "vz_m_s", "yaw_rate_deg_s"}],
+                                     kind: takeoff|land|velocity|hover|arm|disarm|emergency
+     "vehicle": {"took_off": bool, "landed": bool, "max_altitude_m": x, "final_state": "..."},
+     "timing": {"step_p50_ms", "step_p99_ms"}}     (plus step_max_ms, steps, skipped_ticks)
+
+Everything except "timing" is a pure function of the input and the config when the replay runs
+on a ReplayClock (`fast`): the same input twice gives byte-identical "commands".
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from app.loop import LoopHealth, LoopObserver
+from app.messages import VehicleState
+
+_GROUND = (VehicleState.LANDED, VehicleState.ARMED)
+
+
+class ReportCollector(LoopObserver):
+    """Collects the report while the loop runs (an observer: the loop keeps nothing itself)."""
+
+    def __init__(self, keep_commands: bool = True, keep_events: bool = True) -> None:
+        self.keep_commands = keep_commands
+        self.keep_events = keep_events
+        self.commands: list[dict[str, Any]] = []
+        self.events: list[dict[str, Any]] = []
+        self.command_counts: dict[str, int] = {}
+        self.event_counts: dict[str, int] = {}
+        self.frames = 0
+        self.first_t_s: float | None = None
+        self.last_t_s: float | None = None
+        self.took_off = False
+        self.max_altitude_m = 0.0
+        self.final_state = VehicleState.DISCONNECTED.value
+        self.max_distance_m = 0.0
+        self.flight_path: list[tuple[float, float, float, float]] = []  # (t, x, y, z), 10 Hz
+        self._path_next_t = -math.inf
+
+    def on_step(self, h: LoopHealth) -> None:
+        if self.first_t_s is None:
+            self.first_t_s = h.t_s
+        self.last_t_s = h.t_s
+        self.frames = h.frames_total
+        for g in h.gestures:
+            self.event_counts["gesture"] = self.event_counts.get("gesture", 0) + 1
+            if self.keep_events:
+                self.events.append({"t": round(g.t_s, 6), "type": "gesture", "label": g.label,
+                                    "confidence": round(float(g.confidence), 4), "source": g.source})
+        for e in h.events:
+            self.event_counts[e.type] = self.event_counts.get(e.type, 0) + 1
+            if self.keep_events:
+                self.events.append(_json_safe(e.to_json()))
+            if e.type == "takeoff_done":
+                self.took_off = True
+        for c in h.commands:
+            self.command_counts[c.kind.value] = self.command_counts.get(c.kind.value, 0) + 1
+            if self.keep_commands:
+                self.commands.append(c.to_json())
+        tel = h.telemetry
+        if tel is not None:
+            self.final_state = tel.state.value
+            if tel.state is VehicleState.FLYING:
+                self.took_off = True
+            if tel.altitude_m is not None and math.isfinite(tel.altitude_m):
+                self.max_altitude_m = max(self.max_altitude_m, tel.altitude_m)
+            if tel.position_m is not None:
+                x, y, z = tel.position_m
+                self.max_distance_m = max(self.max_distance_m, math.hypot(x, y))
+                if h.t_s >= self._path_next_t and self.keep_commands:
+                    self.flight_path.append((h.t_s, x, y, z))
+                    self._path_next_t = h.t_s + 0.1
+
+    @property
+    def landed(self) -> bool:
+        """Took off and ended on the ground (motors off or idling)."""
+        return self.took_off and self.final_state in (VehicleState.LANDED.value, VehicleState.ARMED.value)
+
+    def report(self, timing: dict[str, Any]) -> dict[str, Any]:
+        duration = 0.0 if self.first_t_s is None else (self.last_t_s or 0.0) - self.first_t_s
+        return {
+            "frames": self.frames,
+            "duration_s": round(duration, 6),
+            "events": self.events,
+            "commands": self.commands,
+            "vehicle": {"took_off": self.took_off, "landed": self.landed,
+                        "max_altitude_m": round(self.max_altitude_m, 4), "final_state": self.final_state},
+            "timing": timing,
+        }
+
+
+def _json_safe(obj: Any) -> Any:
+    from app.recording import _jsonable
+
+    return _jsonable(obj)
+
+
+def commands_json(report: dict[str, Any]) -> str:
+    """The command stream as canonical JSON text (what 'byte-identical' compares)."""
+    return json.dumps(report["commands"], separators=(",", ":"), sort_keys=True)
+
+
+def write_report(report: dict[str, Any], path: str | Path) -> None:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(report, indent=1, sort_keys=False) + "\n", encoding="utf-8")
+
+
+@dataclass
+class ReplayResult:
+    report: dict[str, Any]
+    collector: ReportCollector
+
+
+def run_replay(source_path: str | Path, cfg: Any, *, fast: bool = True, record_path: str | Path | None = None,
+               observers: tuple[LoopObserver, ...] = (), use_frames: bool = False,
+               progress: bool = False) -> ReplayResult:
+    """Replay `source_path` through the full loop with the stages and vehicle of `cfg`."""
+    from app.clock import MonotonicClock, ReplayClock
+    from app.loop import ControlLoop
+    from app.wiring import build_replay_source, build_stages, build_vehicle_for, recorder_for
+
+    clock = ReplayClock() if fast else MonotonicClock()
+    source = build_replay_source(source_path, cfg, blocking=fast, use_frames=use_frames)
+    stages = build_stages(cfg, source.kind)
+    vehicle = build_vehicle_for(cfg, clock)
+    collector = ReportCollector()
+    obs: list[LoopObserver] = [collector, *observers]
+    recorder = None
+    if record_path is not None:
+        recorder = recorder_for(record_path, cfg, source, live=not fast)
+        obs.append(recorder)
+    if progress:
+        from app.wiring import ProgressObserver
+
+        obs.append(ProgressObserver())
+    loop = ControlLoop(source, stages, vehicle, clock, rate_hz=cfg.loop.control_rate_hz,
+                       lag_window_steps=cfg.loop.lag_window_steps, lag_budget_fraction=cfg.loop.lag_budget_fraction,
+                       detect_lag=not fast, land_after_s=cfg.safety.land_after_s, tail_s=cfg.loop.replay_tail_s,
+                       observers=obs)
+    loop.run()
+    timing = loop.rate.stats_ms()
+    return ReplayResult(collector.report(timing), collector)

@@ -1,0 +1,141 @@
+"""Checks: turn conditions into the set of active named safety events, once per tick.
+
+Pure apart from the small timers it keeps; time comes only from the `t_s` arguments. Which
+conditions are checked in which state:
+- hand_lost(_long) and input_stale(_long) count from the last operator hand / input frame, and are
+  evaluated only while the vehicle is not disarmed (nothing to protect on the ground with the
+  motors off, and no noise in the log while the operator walks up);
+- confidence_low and depth_invalid only in Control mode (in Command mode the gesture stage has its
+  own reject class, and depth is not used);
+- loop_lagging from the rate keeper's "lagging" event until its "lag_recovered" (the rate keeper
+  reports each edge once); lagging for lag_sustained_s without recovering gives
+  loop_lagging_sustained;
+- link_lost from "link_lost" until "link_restored"/"connected", or telemetry.link_ok false;
+- battery_low from the vehicle's event or telemetry, cleared only by telemetry 5 % above the limit
+  (a swapped battery); geofence from telemetry while airborne;
+- latched events (emergency_gesture, vehicle_failsafe, takeoff_timeout) stay until disarmed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from app.config.sections.safety import SafetyConfig
+from app.messages import Event, Telemetry
+from app.safety import events as ev
+
+LAG_CLEAR_TYPES = frozenset({"lag_recovered"})
+LINK_OK_TYPES = frozenset({"link_restored", "connected"})
+BATTERY_HYSTERESIS_PCT = 5.0
+LATCHED = (ev.EMERGENCY_GESTURE, ev.VEHICLE_FAILSAFE, ev.TAKEOFF_TIMEOUT)
+
+
+@dataclass(frozen=True)
+class HandStatus:
+    """What the controller knows about the operator hand this tick."""
+
+    present: bool            # the newest observation has an operator hand
+    confidence: float        # its score (0 when absent)
+    depth_valid: bool        # its palm depth is usable
+
+
+class SafetyChecks:
+    def __init__(self, cfg: SafetyConfig, hand_checks: bool) -> None:
+        self._cfg = cfg
+        self._hand_checks = hand_checks
+        self._start_t: float | None = None
+        self._last_hand_t: float | None = None
+        self._lag_start_t: float | None = None
+        self._link_lost = False
+        self._battery_low = False
+        self._latched: set[str] = set()
+
+    @property
+    def hand_checks(self) -> bool:
+        return self._hand_checks
+
+    def latch(self, name: str) -> None:
+        self._latched.add(name)
+
+    def clear_latches(self) -> None:
+        self._latched.clear()
+
+    def note_hand(self, t_s: float) -> None:
+        """The operator hand was seen in an observation taken at t_s."""
+        if self._last_hand_t is None or t_s > self._last_hand_t:
+            self._last_hand_t = t_s
+
+    def on_event(self, e: Event) -> None:
+        if e.type == "lagging":
+            if self._lag_start_t is None:
+                self._lag_start_t = e.t_s
+        elif e.type in LAG_CLEAR_TYPES:
+            self._lag_start_t = None
+        elif e.type == "link_lost":
+            self._link_lost = True
+        elif e.type in LINK_OK_TYPES:
+            self._link_lost = False
+        elif e.type == "battery_low":
+            self._battery_low = True
+        elif e.type == "failsafe":
+            self._latched.add(ev.VEHICLE_FAILSAFE)
+
+    def evaluate(self, t_s: float, *, airborne: bool, disarmed: bool, control_mode: bool,
+                 hand: HandStatus, last_input_t_s: float | None, telemetry: Telemetry | None) -> frozenset[str]:
+        cfg = self._cfg
+        if self._start_t is None:
+            self._start_t = t_s
+        if disarmed:
+            self._latched.clear()
+        active: set[str] = set(self._latched)
+
+        if not disarmed:
+            since_input = t_s - (last_input_t_s if last_input_t_s is not None else self._start_t)
+            if since_input >= cfg.land_after_s:
+                active.add(ev.INPUT_STALE_LONG)
+            if since_input >= cfg.hover_after_s:
+                active.add(ev.INPUT_STALE)
+            if self._hand_checks and not hand.present:
+                since_hand = t_s - (self._last_hand_t if self._last_hand_t is not None else self._start_t)
+                if since_hand >= cfg.land_after_s:
+                    active.add(ev.HAND_LOST_LONG)
+                if since_hand >= cfg.hover_after_s:
+                    active.add(ev.HAND_LOST)
+
+        if self._hand_checks and control_mode and hand.present:
+            if not (hand.confidence >= cfg.min_confidence):  # NaN score counts as low
+                active.add(ev.CONFIDENCE_LOW)
+            if not hand.depth_valid:
+                active.add(ev.DEPTH_INVALID)
+
+        if self._lag_start_t is not None:
+            active.add(ev.LOOP_LAGGING)
+            if t_s - self._lag_start_t >= cfg.lag_sustained_s:
+                active.add(ev.LOOP_LAGGING_SUSTAINED)
+
+        if self._link_lost or (telemetry is not None and not telemetry.link_ok):
+            active.add(ev.LINK_LOST)
+
+        if telemetry is not None and telemetry.battery_pct is not None and math.isfinite(telemetry.battery_pct):
+            if telemetry.battery_pct < cfg.battery_low_pct:
+                self._battery_low = True
+            elif telemetry.battery_pct >= cfg.battery_low_pct + BATTERY_HYSTERESIS_PCT:
+                self._battery_low = False
+        if self._battery_low:
+            active.add(ev.BATTERY_LOW)
+
+        if airborne and telemetry is not None and _outside_fence(telemetry, cfg):
+            active.add(ev.GEOFENCE)
+        return frozenset(active)
+
+
+def _outside_fence(tel: Telemetry, cfg: SafetyConfig) -> bool:
+    if cfg.max_altitude_m > 0 and tel.altitude_m is not None and math.isfinite(tel.altitude_m) \
+            and tel.altitude_m > cfg.max_altitude_m:
+        return True
+    if cfg.max_distance_m > 0 and tel.position_m is not None:
+        x, y = tel.position_m[0], tel.position_m[1]
+        if math.isfinite(x) and math.isfinite(y) and math.hypot(x, y) > cfg.max_distance_m:
+            return True
+    return False

@@ -1,0 +1,362 @@
+"""The flight state machine: mode (Command / Control) × flight state, driven by bindings,
+vehicle events and the worst active safety action. Pure: time comes from the `t_s` arguments;
+it returns the discrete commands and the events it wants logged.
+
+Flight states:
+  disarmed ──arm──▶ armed ──takeoff──▶ taking_off ──takeoff_done / flying telemetry──▶ flying
+      └──────────────takeoff────────────────▲                                        │ land
+  landing ◀───────────────────────────────────────────────────────────────────────────┘
+  landing ──land_done / landed telemetry / disarmed──▶ disarmed
+`taking_off` is the transition armed → flying while the vehicle confirms (Tello takeoff takes
+seconds); nothing continuous is sent in it. From disarmed, `takeoff` sends TAKEOFF alone: every
+vehicle link arms as part of its take-off (Tello has no separate arm; the MAVLink link arms, then
+takes off), so an operator never has to arm first.
+
+Modes: command (discrete bindings; the drone hovers between them) and control (continuous
+control from the hand pose). Control is entered only while flying, after a countdown
+(bindings.control_countdown_s) in which the operator moves to a neutral pose; the countdown is
+cancelled if the hand is lost, by any safety action from refuse_commands up, or by leaving
+`flying`. Leaving `flying` for any reason returns to command mode.
+
+Safety actions (worst active wins, applied every tick):
+  warn: nothing here;  refuse_commands: refuse actions that add risk (takeoff, arm, control mode,
+  moves, a higher speed level) and cancel a countdown;  hover: also cancel a discrete move;
+  land: land (airborne) or disarm (armed on the ground);  stop_motors: EMERGENCY, once.
+Actions that reduce risk (land, forced_land, hover, disarm on the ground, command_mode, a lower
+speed level) are never refused.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+from app.config.sections.bindings import Binding, BindingsConfig
+from app.control.mapping import MAX_LEVEL, MIN_LEVEL, SpeedLimits
+from app.messages import CommandKind, Event, Severity, Telemetry, VehicleState
+
+SOURCE = "state_machine"
+
+
+class FlightState(str, enum.Enum):
+    DISARMED = "disarmed"
+    ARMED = "armed"
+    TAKING_OFF = "taking_off"
+    FLYING = "flying"
+    LANDING = "landing"
+
+
+class Mode(str, enum.Enum):
+    COMMAND = "command"
+    CONTROL = "control"
+
+
+# Actions refused while the worst safety action is refuse_commands or worse.
+RISKY_ACTIONS = frozenset({"takeoff", "arm", "control_mode", "move_left", "move_right", "move_up",
+                           "move_down", "move_forward", "move_backward", "turn_left", "turn_right"})
+
+# Discrete move directions: (vx, vy, vz, yaw) signs, units of the level's maxima.
+MOVES = {
+    "move_left": (0, -1, 0, 0), "move_right": (0, 1, 0, 0),
+    "move_up": (0, 0, 1, 0), "move_down": (0, 0, -1, 0),
+    "move_forward": (1, 0, 0, 0), "move_backward": (-1, 0, 0, 0),
+    "turn_left": (0, 0, 0, -1), "turn_right": (0, 0, 0, 1),
+}
+
+# Vehicle event types the machine reacts to (others are for the safety checks or the log).
+VEHICLE_EVENTS = ("takeoff_done", "takeoff_failed", "land_done", "land_failed", "armed", "disarmed",
+                  "emergency_stop", "command_failed")
+
+
+@dataclass(frozen=True)
+class Move:
+    """A bounded discrete move: this velocity until t_end_s, then hover."""
+
+    name: str
+    t_start_s: float
+    t_end_s: float
+    vx_m_s: float
+    vy_m_s: float
+    vz_m_s: float
+    yaw_rate_deg_s: float
+
+
+class FlightStateMachine:
+    def __init__(self, bindings: tuple[Binding, ...], bcfg: BindingsConfig, limits: SpeedLimits,
+                 *, speed_level: int = 1, safe_mode: bool = False, takeoff_timeout_s: float = 10.0) -> None:
+        self._bindings = bindings
+        self._bcfg = bcfg
+        self._limits = limits
+        self._safe_mode = safe_mode
+        self._takeoff_timeout_s = takeoff_timeout_s
+        self.flight = FlightState.DISARMED
+        self.mode = Mode.COMMAND
+        self.speed_level = MIN_LEVEL if safe_mode else max(MIN_LEVEL, min(MAX_LEVEL, speed_level))
+        self.prefix: tuple[str, ...] = ()
+        self._prefix_deadline_s = 0.0
+        self.countdown_end_s: float | None = None
+        self.move: Move | None = None
+        self.state_since_s = 0.0
+        self.takeoff_timed_out = False   # set once per take-off; the controller latches the event
+        self.emergency_requested = False  # an emergency binding fired this tick
+        self._stopped = False             # EMERGENCY already sent for this flight
+        self._cmds: list[CommandKind] = []
+        self._events: list[Event] = []
+
+    # ------------------------------------------------------------------ outputs
+    def drain(self) -> tuple[list[CommandKind], list[Event]]:
+        cmds, evs = self._cmds, self._events
+        self._cmds, self._events = [], []
+        return cmds, evs
+
+    def _emit(self, t_s: float, type_: str, **detail) -> None:
+        self._events.append(Event(t_s, type_, SOURCE, detail))
+
+    def _command(self, t_s: float, kind: CommandKind) -> None:
+        self._cmds.append(kind)
+        self._emit(t_s, "command_issued", kind=kind.value)
+
+    def _set_flight(self, t_s: float, new: FlightState, reason: str) -> None:
+        if new == self.flight:
+            return
+        self._emit(t_s, "flight_state_change", **{"from": self.flight.value, "to": new.value, "reason": reason})
+        self.flight = new
+        self.state_since_s = t_s
+        if new != FlightState.FLYING:
+            self.move = None
+            self._cancel_countdown(t_s, "not_flying")
+            self._set_mode(t_s, Mode.COMMAND, "not_flying")
+        if new == FlightState.DISARMED:
+            self._stopped = False
+            self.takeoff_timed_out = False
+
+    def _set_mode(self, t_s: float, new: Mode, reason: str) -> None:
+        if new == self.mode:
+            return
+        self._emit(t_s, "mode_change", **{"from": self.mode.value, "to": new.value, "reason": reason})
+        self.mode = new
+
+    def _cancel_countdown(self, t_s: float, reason: str) -> None:
+        if self.countdown_end_s is not None:
+            self.countdown_end_s = None
+            self._emit(t_s, "countdown_cancelled", reason=reason)
+
+    def _end_move(self, t_s: float, reason: str) -> None:
+        if self.move is not None:
+            self._emit(t_s, "move_end", move=self.move.name, reason=reason)
+            self.move = None
+
+    # ------------------------------------------------------------------ vehicle side
+    def on_vehicle_event(self, e: Event) -> None:
+        t, f = e.t_s, self.flight
+        typ = e.type
+        if typ == "command_failed":
+            kind = str(e.detail.get("kind", ""))
+            typ = {"takeoff": "takeoff_failed", "land": "land_failed", "arm": "arm_failed"}.get(kind, "")
+        if typ == "takeoff_done" and f == FlightState.TAKING_OFF:
+            self._set_flight(t, FlightState.FLYING, "takeoff_done")
+        elif typ == "takeoff_failed" and f == FlightState.TAKING_OFF:
+            self._set_flight(t, FlightState.DISARMED, "takeoff_failed")
+        elif typ == "land_done" and f in (FlightState.LANDING, FlightState.FLYING, FlightState.TAKING_OFF):
+            self._set_flight(t, FlightState.DISARMED, "land_done")
+        elif typ == "land_failed" and f == FlightState.LANDING:
+            # Still in the air: hover; a land action still active re-issues LAND this tick.
+            self._set_flight(t, FlightState.FLYING, "land_failed")
+        elif typ == "arm_failed" and f == FlightState.ARMED:
+            self._set_flight(t, FlightState.DISARMED, "arm_failed")
+        elif typ == "armed" and f == FlightState.DISARMED:
+            self._set_flight(t, FlightState.ARMED, "armed")
+        elif typ == "disarmed" and f != FlightState.DISARMED:
+            self._set_flight(t, FlightState.DISARMED, "disarmed")
+        elif typ == "emergency_stop" and f != FlightState.DISARMED:
+            self._set_flight(t, FlightState.DISARMED, "emergency_stop")
+
+    def on_telemetry(self, tel: Telemetry) -> None:
+        """Follow what the vehicle reports where it disagrees (its own failsafe landed it, ...)."""
+        if not tel.link_ok or tel.t_s < self.state_since_s:
+            return
+        t, f, s = tel.t_s, self.flight, tel.state
+        if s == VehicleState.FLYING and f in (FlightState.DISARMED, FlightState.ARMED, FlightState.TAKING_OFF):
+            self._set_flight(t, FlightState.FLYING, "telemetry_flying")
+        elif s == VehicleState.LANDED and f in (FlightState.FLYING, FlightState.LANDING, FlightState.ARMED):
+            self._set_flight(t, FlightState.DISARMED, "telemetry_landed")
+        elif s == VehicleState.EMERGENCY and f != FlightState.DISARMED:
+            self._set_flight(t, FlightState.DISARMED, "telemetry_emergency")
+        elif s == VehicleState.ARMED and f == FlightState.DISARMED:
+            self._set_flight(t, FlightState.ARMED, "telemetry_armed")
+
+    # ------------------------------------------------------------------ time
+    def tick(self, t_s: float, *, hand_lost: bool, severity: Severity) -> None:
+        if self.prefix and t_s > self._prefix_deadline_s:
+            self._emit(t_s, "prefix_timeout", labels=list(self.prefix))
+            self.prefix = ()
+        if self.countdown_end_s is not None:
+            if hand_lost:
+                self._cancel_countdown(t_s, "hand_lost")
+            elif severity >= Severity.REFUSE_COMMANDS:
+                self._cancel_countdown(t_s, "safety")
+            elif t_s >= self.countdown_end_s:
+                self.countdown_end_s = None
+                self._emit(t_s, "countdown_end")
+                self._set_mode(t_s, Mode.CONTROL, "countdown_end")
+        if self.move is not None and t_s >= self.move.t_end_s:
+            self._end_move(t_s, "done")
+        if self.flight == FlightState.TAKING_OFF and not self.takeoff_timed_out \
+                and t_s - self.state_since_s >= self._takeoff_timeout_s:
+            self.takeoff_timed_out = True
+            self._emit(t_s, "takeoff_timeout", after_s=round(t_s - self.state_since_s, 3))
+
+    def countdown_left_s(self, t_s: float) -> float | None:
+        return None if self.countdown_end_s is None else max(0.0, self.countdown_end_s - t_s)
+
+    # ------------------------------------------------------------------ safety
+    def apply_safety(self, t_s: float, severity: Severity) -> None:
+        f = self.flight
+        if severity >= Severity.REFUSE_COMMANDS:
+            self._cancel_countdown(t_s, "safety")
+        if severity >= Severity.HOVER:
+            self._end_move(t_s, "safety")
+        if severity >= Severity.STOP_MOTORS:
+            if f != FlightState.DISARMED and not self._stopped:
+                self._stopped = True
+                self._command(t_s, CommandKind.EMERGENCY)
+                self._set_flight(t_s, FlightState.DISARMED, "stop_motors")
+            return
+        if severity >= Severity.LAND:
+            self._land(t_s, "safety")
+
+    def _land(self, t_s: float, reason: str) -> None:
+        f = self.flight
+        if f in (FlightState.FLYING, FlightState.TAKING_OFF):
+            self._command(t_s, CommandKind.LAND)
+            self._set_flight(t_s, FlightState.LANDING, reason)
+        elif f == FlightState.ARMED:
+            self._command(t_s, CommandKind.DISARM)
+            self._set_flight(t_s, FlightState.DISARMED, reason)
+
+    # ------------------------------------------------------------------ gestures
+    def on_gesture(self, t_s: float, label: str, severity: Severity) -> None:
+        mode = self.mode.value
+        live = [b for b in self._bindings if mode in b.modes]
+        if self.prefix:
+            seq = self.prefix + (label,)
+            if self._try(t_s, seq, live, severity):
+                return
+            self._emit(t_s, "prefix_cancelled", labels=list(self.prefix), by=label)
+            self.prefix = ()
+        if not self._try(t_s, (label,), live, severity):
+            self._emit(t_s, "gesture_ignored", label=label, reason="not_bound", mode=mode)
+
+    def _try(self, t_s: float, seq: tuple[str, ...], live: list[Binding], severity: Severity) -> bool:
+        """Fire a full binding or extend the prefix; False if `seq` starts no live binding."""
+        for b in live:
+            if b.sequence == seq:
+                self.prefix = ()
+                self._fire(t_s, b, severity)
+                return True
+        if any(len(b.sequence) > len(seq) and b.sequence[:len(seq)] == seq for b in live):
+            self.prefix = seq
+            self._prefix_deadline_s = t_s + self._bcfg.prefix_timeout_s
+            self._emit(t_s, "prefix_started" if len(seq) == 1 else "prefix_extended", labels=list(seq),
+                       timeout_s=self._bcfg.prefix_timeout_s)
+            return True
+        return False
+
+    def _ignore(self, t_s: float, b: Binding, reason: str) -> None:
+        self._emit(t_s, "gesture_ignored", label="+".join(b.sequence), action=b.action, reason=reason,
+                   flight_state=self.flight.value, mode=self.mode.value)
+
+    def _fire(self, t_s: float, b: Binding, severity: Severity) -> None:
+        a, f = b.action, self.flight
+        if a in RISKY_ACTIONS and severity >= Severity.REFUSE_COMMANDS:
+            return self._ignore(t_s, b, "refused_by_safety")
+        if a.startswith("speed_"):
+            level = int(a[-1])
+            if self._safe_mode:
+                return self._ignore(t_s, b, "safe_mode")
+            if level > self.speed_level and severity >= Severity.REFUSE_COMMANDS:
+                return self._ignore(t_s, b, "refused_by_safety")
+            self._accept(t_s, b)
+            if level != self.speed_level:
+                self.speed_level = level
+                self._emit(t_s, "speed_level", level=level)
+            return None
+        if a == "takeoff":
+            if f not in (FlightState.DISARMED, FlightState.ARMED):
+                return self._ignore(t_s, b, "not_on_ground")
+            self._accept(t_s, b)
+            self._command(t_s, CommandKind.TAKEOFF)
+            return self._set_flight(t_s, FlightState.TAKING_OFF, "takeoff")
+        if a in ("land", "forced_land"):
+            if f not in (FlightState.FLYING, FlightState.TAKING_OFF, FlightState.ARMED):
+                return self._ignore(t_s, b, "not_airborne")
+            self._accept(t_s, b)
+            return self._land(t_s, a)
+        if a == "arm":
+            if f != FlightState.DISARMED:
+                return self._ignore(t_s, b, "not_disarmed")
+            self._accept(t_s, b)
+            self._command(t_s, CommandKind.ARM)
+            return self._set_flight(t_s, FlightState.ARMED, "arm")
+        if a == "disarm":
+            if f != FlightState.ARMED:
+                # Never disarm in the air: the drone would fall. Land first.
+                return self._ignore(t_s, b, "not_armed_on_ground")
+            self._accept(t_s, b)
+            self._command(t_s, CommandKind.DISARM)
+            return self._set_flight(t_s, FlightState.DISARMED, "disarm")
+        if a == "hover":
+            self._accept(t_s, b)
+            self._end_move(t_s, "hover")
+            self._cancel_countdown(t_s, "hover")
+            self._set_mode(t_s, Mode.COMMAND, "hover")
+            if f == FlightState.FLYING:
+                self._command(t_s, CommandKind.HOVER)
+            return None
+        if a == "control_mode":
+            if f != FlightState.FLYING:
+                return self._ignore(t_s, b, "not_flying")
+            if self.mode == Mode.CONTROL or self.countdown_end_s is not None:
+                return self._ignore(t_s, b, "already_entering_control")
+            self._accept(t_s, b)
+            self._end_move(t_s, "control_mode")
+            dur = self._bcfg.control_countdown_s
+            if dur <= 0:
+                return self._set_mode(t_s, Mode.CONTROL, "control_mode")
+            self.countdown_end_s = t_s + dur
+            return self._emit(t_s, "countdown_start", duration_s=dur)
+        if a == "command_mode":
+            self._accept(t_s, b)
+            self._cancel_countdown(t_s, "command_mode")
+            return self._set_mode(t_s, Mode.COMMAND, "command_mode")
+        if a in MOVES:
+            if f != FlightState.FLYING:
+                return self._ignore(t_s, b, "not_flying")
+            if self.mode != Mode.COMMAND:
+                return self._ignore(t_s, b, "control_mode")
+            self._accept(t_s, b)
+            self._start_move(t_s, a)
+            return None
+        if a == "emergency":
+            self._accept(t_s, b)
+            self.emergency_requested = True
+            return None
+        return self._ignore(t_s, b, "unknown_action")
+
+    def _accept(self, t_s: float, b: Binding) -> None:
+        self._emit(t_s, "gesture_accepted", label="+".join(b.sequence), action=b.action)
+
+    def _start_move(self, t_s: float, name: str) -> None:
+        sx, sy, sz, syaw = MOVES[name]
+        lim = self._limits.scaled(self.speed_level)
+        if syaw:
+            rate = lim.max_yaw_rate_deg_s
+            dur = self._bcfg.turn_angle_deg / rate if self._bcfg.turn_angle_deg > 0 else self._bcfg.move_duration_s
+        else:
+            speed = lim.max_climb_m_s if sz else lim.max_speed_m_s
+            dur = self._bcfg.move_distance_m / speed if self._bcfg.move_distance_m > 0 else self._bcfg.move_duration_s
+        if self.move is not None:
+            self._end_move(t_s, "replaced")
+        self.move = Move(name, t_s, t_s + dur, sx * lim.max_speed_m_s, sy * lim.max_speed_m_s,
+                         sz * lim.max_climb_m_s, syaw * lim.max_yaw_rate_deg_s)
+        self._emit(t_s, "move_start", move=name, duration_s=round(dur, 6), level=self.speed_level)

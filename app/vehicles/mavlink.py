@@ -1,0 +1,536 @@
+"""PX4 / ArduPilot over MAVLink 2 (pymavlink): the `Vehicle` the loop flies (docs/mavlink.md).
+
+Everything happens inside `poll(now_s)`, called once per loop step; nothing blocks and there is
+no thread:
+- incoming bytes are drained (bounded per call), decoded into `VehicleStatus`, ACKs matched to
+  the commands waiting for them;
+- our HEARTBEAT goes out at `heartbeat_rate_hz` from poll() itself: when the loop stalls the
+  heartbeat stops and the autopilot's GCS failsafe can take over (the spec's advice);
+- flight actions (take-off, land, RTL, arm) are small state machines (mavlink_sequence.py)
+  advanced here; their outcome comes back as Events (takeoff_done / takeoff_failed with the
+  MAV_RESULT and the STATUSTEXT reason, land_done / land_failed, command_failed);
+- setpoints (SET_POSITION_TARGET_LOCAL_NED, MAV_FRAME_BODY_NED, type_mask 0x05C7: body velocity
+  + yaw rate) stream at `setpoint_rate_hz` while we control the vehicle. A VELOCITY command is
+  flown at most `vehicle.command_timeout_s` (0.5 s, below PX4's 1 s offboard loss and
+  ArduPilot's 3 s GUIDED timeout); after that the stream carries zero velocity (hold) and the
+  old setpoint is dropped, never re-sent;
+- link health: no vehicle HEARTBEAT for `link_timeout_s` -> "link_lost"; the next one ->
+  "link_restored" (and the telemetry streams are requested again: the autopilot may have rebooted).
+
+Conventions: our vz is UP positive, MAVLink's NED z is down, so vz_ned = -vz_m_s; yaw rate
+deg/s -> rad/s, positive clockwise from above in both.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from typing import Any
+
+from app.clock import Clock
+from app.config.sections.vehicle import VehicleConfig
+from app.errors import ConfigError, VehicleError, VehicleLinkLost
+from app.messages import Event, Telemetry, VehicleCommand, VehicleState
+from app.vehicles import mavlink_modes as mm
+from app.vehicles.base import Vehicle
+from app.vehicles.mavlink_commands import CommandTracker, PendingCommand
+from app.vehicles.mavlink_sequence import (Sequence, arm_sequence, disarm_sequence, land_sequence,
+                                           takeoff_sequence)
+from app.vehicles.mavlink_telemetry import VehicleStatus
+from app.vehicles.mavlink_wire import MavlinkWire, signing_key_bytes
+
+log = logging.getLogger(__name__)
+
+# The autopilots' own timeouts our deadlines must stay under (docs/facts.md).
+PX4_OFFBOARD_LOSS_S = 1.0
+ARDUPILOT_GUIDED_TIMEOUT_S = 3.0
+ARDUPILOT_GCS_FAILSAFE_S = 5.0
+
+# MAVLink message ids we ask for with SET_MESSAGE_INTERVAL.
+_MSG_SYS_STATUS = 1
+_MSG_ATTITUDE = 30
+_MSG_LOCAL_POSITION_NED = 32
+_MSG_GLOBAL_POSITION_INT = 33
+_MSG_EKF_STATUS_REPORT = 193
+_MSG_ESTIMATOR_STATUS = 230
+_MSG_EXTENDED_SYS_STATE = 245
+_MSG_NAMES = {1: "SYS_STATUS", 30: "ATTITUDE", 32: "LOCAL_POSITION_NED", 33: "GLOBAL_POSITION_INT",
+              193: "EKF_STATUS_REPORT", 230: "ESTIMATOR_STATUS", 245: "EXTENDED_SYS_STATE"}
+# ArduPilot's legacy stream groups (REQUEST_DATA_STREAM) for firmware older than SET_MESSAGE_INTERVAL.
+_AP_STREAM_EXTENDED_STATUS = 2
+_AP_STREAM_POSITION = 6
+_AP_STREAM_EXTRA1 = 10
+_AP_STREAM_EXTRA3 = 12
+
+# Battery low clears only this far above the threshold (%), so a noisy reading raises it once.
+_BATTERY_HYSTERESIS_PCT = 5.0
+# Connect: poll the socket in slices of this length (s) and send our heartbeat every this many slices.
+_CONNECT_SLICE_S = 0.05
+_CONNECT_HEARTBEAT_EVERY = 20
+
+
+class MavlinkVehicle(Vehicle):
+    name = "mavlink"
+
+    def __init__(self, cfg: VehicleConfig, clock: Clock) -> None:
+        self.vcfg = cfg
+        self._mcfg = cfg.mavlink
+        self._clock = clock
+        if cfg.command_timeout_s >= PX4_OFFBOARD_LOSS_S:
+            raise ConfigError(f"vehicle.command_timeout_s ({cfg.command_timeout_s:g} s) must stay below PX4's "
+                              f"offboard loss timeout ({PX4_OFFBOARD_LOSS_S:g} s)")
+        m = self._mcfg
+        self.status = VehicleStatus(flavour=m.flavour, target_system=m.target_system,
+                                    target_component=m.target_component, altitude_source=m.altitude_source)
+        self._wire = MavlinkWire(m.connection, source_system=m.system_id, source_component=m.component_id,
+                                 baud=m.baud, signing_key=signing_key_bytes(m.signing_key),
+                                 accept_unsigned=m.accept_unsigned)
+        self._commands = CommandTracker(self._wire, ack_timeout_s=m.ack_timeout_s, retries=m.command_retries)
+        self.takeoff_height_m = float(cfg.takeoff_height_m)
+        self.climb_vz_up_m_s = 0.0
+        self._events: list[Event] = []
+        self._connected = False
+        self._link_ok = False
+        self._lost_since_s: float | None = None
+        self._start_s = 0.0
+        self._now_s = 0.0
+        self._sequence: Sequence | None = None
+        self._stream_mode = "off"          # "off" | "prestream" | "climb" | "control"
+        self._stream_since_s = 0.0
+        self._setpoint: VehicleCommand | None = None
+        self._next_setpoint_s = 0.0
+        self._next_heartbeat_s = 0.0
+        self._stream_queue: deque[tuple[int, float]] = deque()
+        self._stream_pending: tuple[int, PendingCommand] | None = None
+        self._battery_low = False
+        self._failsafe_latched = False
+        self._emergency = False
+        self._refusal_reported = False
+        self._flight_time_s = 0.0
+        self._last_airborne_t_s: float | None = None
+        self._was_airborne = False
+        self.setpoints_sent = 0
+        self.heartbeats_sent = 0
+
+    # --- SequenceContext -------------------------------------------------------------------------
+    @property
+    def cfg(self) -> Any:
+        return self._mcfg
+
+    @property
+    def flavour(self) -> str:
+        return self.status.flavour
+
+    def send_command(self, command: int, params: tuple[float, ...], now_s: float, purpose: str) -> PendingCommand:
+        return self._commands.send(command, params, now_s, purpose)
+
+    def set_stream(self, mode: str, now_s: float) -> None:
+        if mode == self._stream_mode:
+            return
+        was_streaming = self._stream_mode != "off"
+        self._stream_mode = mode
+        if mode == "off":
+            self._setpoint = None
+            return
+        if not was_streaming:
+            self._stream_since_s = now_s
+            self._next_setpoint_s = now_s
+        if mode == "control":
+            self._refusal_reported = False
+
+    def stream_age_s(self, now_s: float) -> float:
+        return now_s - self._stream_since_s if self._stream_mode != "off" else 0.0
+
+    def emit(self, type_: str, now_s: float, **detail: Any) -> None:
+        self._events.append(Event(now_s, type_, "mavlink", detail))
+
+    # --- Vehicle -----------------------------------------------------------------------------------
+    def connect(self, now_s: float) -> None:
+        """Open the connection and wait (bounded) for the autopilot's first HEARTBEAT."""
+        m = self._mcfg
+        self._wire.open()
+        self._start_s = now_s
+        self._now_s = now_s
+        slices = max(1, int(math.ceil(m.connect_timeout_s / _CONNECT_SLICE_S)))
+        for i in range(slices):
+            if i % _CONNECT_HEARTBEAT_EVERY == 0:
+                self._send_heartbeat()  # udpout peers only learn our address from what we send
+            self._wire.wait_readable(_CONNECT_SLICE_S)
+            t = self._clock.now_s()
+            for msg in self._wire.read(m.max_messages_per_poll, t):
+                self.status.update(msg, t)
+            if self.status.heartbeat_t_s is not None:
+                break
+        if self.status.heartbeat_t_s is None:
+            self._wire.close()
+            raise VehicleLinkLost(f"no autopilot HEARTBEAT on {m.connection} within {m.connect_timeout_s:g} s "
+                                  "(is the vehicle or `handpilot sim mavlink` running, and the address right?)")
+        detected = mm.flavour_of_autopilot(self.status.autopilot or 0)
+        if m.flavour != "auto" and detected is not None and detected != m.flavour:
+            self._wire.close()
+            raise VehicleError(f"vehicle.mavlink.flavour is {m.flavour!r} but the vehicle's HEARTBEAT says "
+                               f"{detected!r}; set flavour: {detected} (or auto)")
+        self._commands.target_system = self.status.target_system
+        self._commands.target_component = self.status.target_component
+        now = self._clock.now_s()
+        self._connected = self._link_ok = True
+        self._next_heartbeat_s = now
+        self._request_streams()
+        if self.status.armed:
+            self.emit("armed", now, at_connect=True)
+        self.emit("connected", now, flavour=self.flavour, system=self.status.target_system,
+                  component=self.status.target_component, mode=self.status.mode, connection=m.connection)
+        log.info("connected to %s autopilot sys %d comp %d (mode %s, %s)", self.flavour, self.status.target_system,
+                 self.status.target_component, self.status.mode, "armed" if self.status.armed else "disarmed")
+
+    def close(self) -> None:
+        self._connected = False
+        self._wire.close()
+
+    def poll(self, now_s: float) -> list[Event]:
+        self._now_s = now_s
+        if not self._wire.is_open:
+            out, self._events = self._events, []
+            return out
+        for msg in self._wire.read(self._mcfg.max_messages_per_poll, now_s):
+            self._handle(msg, now_s)
+        self._check_link(now_s)
+        self._commands.poll(now_s)
+        self._advance_sequence(now_s)
+        self._advance_stream_requests(now_s)
+        if now_s >= self._next_heartbeat_s:
+            self._send_heartbeat()
+            period = 1.0 / self._mcfg.heartbeat_rate_hz
+            # After a stall, restart the schedule instead of bursting the missed beats.
+            self._next_heartbeat_s = max(self._next_heartbeat_s + period, now_s + 0.5 * period)
+        self._send_setpoint_if_due(now_s)
+        self._track_flight(now_s)
+        self._check_battery(now_s)
+        out, self._events = self._events, []
+        return out
+
+    def telemetry(self) -> Telemetry:
+        st = self.status
+        pos = None
+        if st.local_ned_m is not None:
+            n, e, d = st.local_ned_m
+            pos = (n, e, -d)
+        deg = (lambda r: None if r is None else math.degrees(r))
+        return Telemetry(t_s=self._now_s, state=self._vehicle_state(), link_ok=self._link_ok and self._connected,
+                         altitude_m=st.altitude_m(), battery_pct=st.battery_pct, position_m=pos,
+                         yaw_deg=deg(st.yaw_rad), roll_deg=deg(st.roll_rad), pitch_deg=deg(st.pitch_rad),
+                         flight_time_s=self._flight_time_s)
+
+    # --- extra actions (no CommandKind for them) -------------------------------------------------
+    def return_to_launch(self, now_s: float) -> None:
+        """Fly home and land (NAV_RETURN_TO_LAUNCH); ends in land_done / land_failed (via 'rtl')."""
+        self._start_landing(now_s, rtl=True)
+
+    @property
+    def wire_stats(self):
+        return self._wire.stats
+
+    @property
+    def sequence_kind(self) -> str | None:
+        return None if self._sequence is None or self._sequence.finished else self._sequence.kind
+
+    # --- command hooks ---------------------------------------------------------------------------
+    def _arm(self, cmd: VehicleCommand) -> None:
+        if self.status.armed or self.sequence_kind in ("takeoff", "arm"):
+            return
+        self._run(arm_sequence(self.flavour, self._mcfg.takeoff_timeout_s), cmd.t_s)
+
+    def _disarm(self, cmd: VehicleCommand) -> None:
+        self._abort_sequence("disarm requested", cmd.t_s)
+        self.set_stream("off", cmd.t_s)
+        self._run(disarm_sequence(), cmd.t_s)
+
+    def _takeoff(self, cmd: VehicleCommand) -> None:
+        kind = self.sequence_kind
+        if kind == "takeoff":
+            return  # already under way
+        if kind in ("land", "rtl"):
+            self.emit("takeoff_failed", cmd.t_s, reason=f"{kind} in progress", step="start")
+            return
+        if not self._link_ok:
+            self.emit("takeoff_failed", cmd.t_s, reason="link lost", step="start")
+            return
+        self._emergency = False
+        self._failsafe_latched = False
+        self._abort_sequence("take-off requested", cmd.t_s)
+        self._run(takeoff_sequence(self.flavour, self._mcfg.takeoff_timeout_s, self.takeoff_height_m), cmd.t_s)
+
+    def _land(self, cmd: VehicleCommand) -> None:
+        self._start_landing(cmd.t_s, rtl=False)
+
+    def _hover(self, cmd: VehicleCommand) -> None:
+        self._accept_setpoint(VehicleCommand(cmd.t_s, cmd.kind))
+
+    def _velocity(self, cmd: VehicleCommand) -> None:
+        self._accept_setpoint(cmd)
+
+    def _emergency(self, cmd: VehicleCommand) -> None:
+        # Force-disarm (param2 = 21196) stops the motors even in the air: only on the state machine's order.
+        self._abort_sequence("emergency stop", cmd.t_s)
+        self.set_stream("off", cmd.t_s)
+        self._emergency = True
+        self.send_command(mm.MAV_CMD_COMPONENT_ARM_DISARM, (0.0, float(mm.ARM_DISARM_FORCE_MAGIC)), cmd.t_s,
+                          "emergency_stop")
+        self.emit("emergency_stop", cmd.t_s)
+
+    # --- internals: actions ------------------------------------------------------------------------
+    def _run(self, seq: Sequence, now_s: float) -> None:
+        self._sequence = seq
+        self._advance_sequence(now_s)
+
+    def _abort_sequence(self, reason: str, now_s: float) -> None:
+        seq = self._sequence
+        if seq is not None and not seq.finished:
+            ended = seq.abort(f"cancelled: {reason}")
+            if ended is not None and seq.kind in ("takeoff", "arm"):
+                self.emit(ended[0], now_s, **ended[1])
+        self._sequence = None
+
+    def _start_landing(self, now_s: float, rtl: bool) -> None:
+        kind = "rtl" if rtl else "land"
+        if self.sequence_kind == kind:
+            return
+        self._abort_sequence(f"{kind} requested", now_s)
+        if not self.status.armed and not self.status.airborne():
+            self.set_stream("off", now_s)
+            self.emit("land_done", now_s, via=kind, already_landed=True)
+            return
+        self._run(land_sequence(self.flavour, rtl=rtl), now_s)
+
+    def _advance_sequence(self, now_s: float) -> None:
+        seq = self._sequence
+        if seq is None or seq.finished:
+            return
+        ended = seq.update(self, now_s)
+        if ended is not None:
+            etype, detail = ended
+            if etype in ("takeoff_failed", "command_failed", "land_failed"):
+                log.warning("%s: %s", etype, detail)
+                if seq.kind in ("takeoff", "arm") and self._stream_mode in ("prestream", "climb"):
+                    # A failed take-off must not leave a climb (or an OFFBOARD prestream) running.
+                    self.set_stream("control" if self.status.airborne() else "off", now_s)
+            self.emit(etype, now_s, **detail)
+
+    def _accept_setpoint(self, cmd: VehicleCommand) -> None:
+        vals = (cmd.vx_m_s, cmd.vy_m_s, cmd.vz_m_s, cmd.yaw_rate_deg_s)
+        if not all(math.isfinite(v) for v in vals):
+            log.warning("non-finite setpoint %s replaced by hold", vals)
+            cmd = VehicleCommand(cmd.t_s, cmd.kind)
+        v = self.vcfg
+        vx, vy = cmd.vx_m_s, cmd.vy_m_s
+        speed = math.hypot(vx, vy)
+        if speed > v.max_speed_m_s:
+            vx, vy = vx * v.max_speed_m_s / speed, vy * v.max_speed_m_s / speed
+        vz = max(-v.max_climb_m_s, min(v.max_climb_m_s, cmd.vz_m_s))
+        yaw = max(-v.max_yaw_rate_deg_s, min(v.max_yaw_rate_deg_s, cmd.yaw_rate_deg_s))
+        self._setpoint = VehicleCommand(cmd.t_s, cmd.kind, vx, vy, vz, yaw)
+        if self._stream_mode == "control":
+            return
+        if self._stream_mode in ("prestream", "climb") or self.sequence_kind is not None:
+            return  # our own take-off/landing owns the vehicle for now
+        st = self.status
+        guided = mm.ROLE_MODES[self.flavour]["guided"]
+        if st.armed and st.airborne() and st.mode == guided and self._link_ok:
+            self.set_stream("control", cmd.t_s)  # e.g. connected to a vehicle already flying in GUIDED
+            return
+        if not self._refusal_reported and not (cmd.kind.value == "hover" and not st.armed):
+            self._refusal_reported = True
+            self.emit("command_ignored", cmd.t_s, command=cmd.kind.value,
+                      reason=f"not controlling the vehicle (mode {st.mode}, "
+                             f"{'armed' if st.armed else 'disarmed'}, {'airborne' if st.airborne() else 'on ground'})")
+
+    # --- internals: wire ---------------------------------------------------------------------------
+    def _send_heartbeat(self) -> None:
+        msg = self._wire.mav.heartbeat_encode(mm.MAV_TYPE_GCS, mm.MAV_AUTOPILOT_INVALID, 0, 0, mm.MAV_STATE_ACTIVE)
+        if self._wire.send(msg):
+            self.heartbeats_sent += 1
+
+    def _send_setpoint_if_due(self, now_s: float) -> None:
+        mode = self._stream_mode
+        if mode == "off" or not self._connected:
+            return
+        period = 1.0 / self._mcfg.setpoint_rate_hz
+        # Up to a fifth of a period early: the loop's own jitter must not skip a beat.
+        if now_s < self._next_setpoint_s - 0.2 * period:
+            return
+        self._next_setpoint_s += period
+        if now_s > self._next_setpoint_s + period:
+            self._next_setpoint_s = now_s + period  # after a stall: resume, do not burst
+        vx = vy = vz_up = yaw = 0.0
+        if mode == "climb":
+            vz_up = self.climb_vz_up_m_s
+        elif mode == "control" and self._setpoint is not None:
+            sp = self._setpoint
+            if now_s - sp.t_s <= self.vcfg.command_timeout_s:
+                vx, vy, vz_up, yaw = sp.vx_m_s, sp.vy_m_s, sp.vz_m_s, sp.yaw_rate_deg_s
+            else:
+                if not (sp.vx_m_s == sp.vy_m_s == sp.vz_m_s == sp.yaw_rate_deg_s == 0.0):
+                    log.info("setpoint %.2f s old (deadline %.2f s): holding", now_s - sp.t_s,
+                             self.vcfg.command_timeout_s)
+                self._setpoint = None  # never re-send an old setpoint
+        boot_ms = int(max(0.0, now_s - self._start_s) * 1000.0) & 0xFFFFFFFF
+        msg = self._wire.mav.set_position_target_local_ned_encode(
+            boot_ms, self.status.target_system, self.status.target_component, mm.MAV_FRAME_BODY_NED,
+            mm.TYPE_MASK_VELOCITY_YAW_RATE, 0.0, 0.0, 0.0, float(vx), float(vy), float(-vz_up),
+            0.0, 0.0, 0.0, 0.0, math.radians(yaw))
+        if self._wire.send(msg):
+            self.setpoints_sent += 1
+
+    def _request_streams(self) -> None:
+        m = self._mcfg
+        fast, slow = m.telemetry_rate_hz, m.status_rate_hz
+        wanted = [(_MSG_LOCAL_POSITION_NED, fast), (_MSG_GLOBAL_POSITION_INT, fast), (_MSG_ATTITUDE, fast),
+                  (_MSG_SYS_STATUS, slow), (_MSG_EXTENDED_SYS_STATE, slow)]
+        if self.flavour == "px4":
+            wanted.append((_MSG_ESTIMATOR_STATUS, slow))
+        else:
+            wanted.append((_MSG_EKF_STATUS_REPORT, slow))
+            # Legacy stream groups first (firmware before SET_MESSAGE_INTERVAL); the intervals override them.
+            mav = self._wire.mav
+            for stream_id, rate in ((_AP_STREAM_POSITION, fast), (_AP_STREAM_EXTRA1, fast),
+                                    (_AP_STREAM_EXTENDED_STATUS, slow), (_AP_STREAM_EXTRA3, slow)):
+                self._wire.send(mav.request_data_stream_encode(self.status.target_system, self.status.target_component,
+                                                               stream_id, max(1, int(round(rate))), 1))
+        self._stream_queue = deque(wanted)
+        self._stream_pending = None
+
+    def _advance_stream_requests(self, now_s: float) -> None:
+        if self._stream_pending is not None:
+            msg_id, p = self._stream_pending
+            if p.failed:
+                self.emit("stream_request_failed", now_s, message=_MSG_NAMES.get(msg_id, msg_id),
+                          result=p.result, result_name=p.result_name)
+            elif not p.accepted:
+                return
+            self._stream_pending = None
+        if self._stream_queue and self._link_ok:
+            msg_id, rate = self._stream_queue.popleft()
+            p = self.send_command(mm.MAV_CMD_SET_MESSAGE_INTERVAL, (float(msg_id), 1e6 / rate), now_s, "stream")
+            self._stream_pending = (msg_id, p)
+
+    # --- internals: what came in -----------------------------------------------------------------
+    def _handle(self, msg: Any, now_s: float) -> None:
+        mtype = msg.get_type()
+        if mtype == "COMMAND_ACK":
+            if msg.get_srcSystem() == self.status.target_system:
+                self._commands.on_ack(msg, now_s, self._mcfg.system_id, self._mcfg.component_id)
+            return
+        was_hb = self.status.heartbeat_t_s
+        for change in self.status.update(msg, now_s):
+            self._on_change(change.kind, change.detail, now_s)
+        if mtype == "HEARTBEAT" and self.status.heartbeat_t_s != was_hb and self._connected and not self._link_ok:
+            self._link_ok = True
+            outage = now_s - (self._lost_since_s or now_s)
+            self._lost_since_s = None
+            self.emit("link_restored", now_s, outage_s=round(outage, 3))
+            log.warning("MAVLink link restored after %.1f s", outage)
+            self._request_streams()
+
+    def _on_change(self, kind: str, d: dict[str, Any], now_s: float) -> None:
+        if not self._connected:
+            return
+        st = self.status
+        if kind == "armed":
+            if d["armed"]:
+                self.emit("armed", now_s, mode=st.mode)
+            else:
+                self.emit("disarmed", now_s, mode=st.mode, airborne=st.airborne())
+                if self._stream_mode != "off":
+                    self.set_stream("off", now_s)
+        elif kind == "mode":
+            self.emit("mode_changed", now_s, old=d["old"], new=d["new"])
+            expected = self._expected_mode()
+            if expected is not None and d["new"] != expected:
+                self._vehicle_took_over(now_s, f"vehicle switched to {d['new']}")
+        elif kind == "system_status":
+            if d["new"] in (mm.MAV_STATE_CRITICAL, mm.MAV_STATE_EMERGENCY) and st.armed:
+                self._vehicle_took_over(now_s, "vehicle reports CRITICAL" if d["new"] == mm.MAV_STATE_CRITICAL
+                                        else "vehicle reports EMERGENCY")
+        elif kind == "statustext":
+            level = logging.WARNING if d["severity"] <= 4 else logging.INFO
+            log.log(level, "vehicle says (severity %d): %s", d["severity"], d["text"])
+            if d["severity"] <= 4:
+                self.emit("statustext", now_s, severity=d["severity"], text=d["text"])
+
+    def _expected_mode(self) -> str | None:
+        """The mode we rely on right now (GUIDED / OFFBOARD while we stream control), else None."""
+        guided = mm.ROLE_MODES[self.flavour]["guided"]
+        if self._stream_mode in ("climb", "control"):
+            return guided
+        seq = self._sequence
+        if seq is not None and not seq.finished and seq.kind in ("takeoff", "arm"):
+            done_names = {s.name for s in seq.steps[:seq.index]}
+            if "set_mode_guided" in done_names:
+                return guided
+        return None
+
+    def _vehicle_took_over(self, now_s: float, reason: str) -> None:
+        seq = self._sequence
+        if seq is not None and not seq.finished and seq.kind in ("takeoff", "arm"):
+            ended = seq.abort(reason)
+            if ended is not None:
+                self.emit(ended[0], now_s, **ended[1])
+        if self._stream_mode != "off":
+            self.set_stream("off", now_s)
+        if not self._failsafe_latched:
+            self._failsafe_latched = True
+            st = self.status
+            self.emit("failsafe", now_s, reason=reason, mode=st.mode, system_status=st.system_status)
+            log.warning("vehicle failsafe: %s (mode %s)", reason, st.mode)
+
+    def _check_link(self, now_s: float) -> None:
+        hb = self.status.heartbeat_t_s
+        if not self._connected or hb is None or not self._link_ok:
+            return
+        silence = now_s - hb
+        if silence > self._mcfg.link_timeout_s:
+            self._link_ok = False
+            self._lost_since_s = hb
+            self.emit("link_lost", now_s, silence_s=round(silence, 3))
+            log.warning("MAVLink link lost: no HEARTBEAT for %.1f s", silence)
+
+    def _track_flight(self, now_s: float) -> None:
+        st = self.status
+        airborne = st.airborne()
+        if st.armed and airborne and self._last_airborne_t_s is not None:
+            self._flight_time_s += max(0.0, now_s - self._last_airborne_t_s)
+        self._last_airborne_t_s = now_s if (st.armed and airborne) else None
+        if airborne:
+            self._was_airborne = True
+        elif self._was_airborne and not st.armed:
+            self._was_airborne = False
+            last_kind = self._sequence.kind if self._sequence is not None else None
+            if last_kind not in ("land", "rtl"):
+                # The vehicle came down by itself (failsafe, battery, RC): say so once.
+                self.emit("land_done", now_s, via="vehicle", mode=st.mode)
+
+    def _check_battery(self, now_s: float) -> None:
+        pct = self.status.battery_pct
+        if pct is None:
+            return
+        low = self._mcfg.battery_low_pct
+        if not self._battery_low and pct <= low:
+            self._battery_low = True
+            self.emit("battery_low", now_s, battery_pct=pct, voltage_v=self.status.voltage_v)
+        elif self._battery_low and pct > low + _BATTERY_HYSTERESIS_PCT:
+            self._battery_low = False
+
+    def _vehicle_state(self) -> VehicleState:
+        st = self.status
+        if not self._connected or st.heartbeat_t_s is None:
+            return VehicleState.DISCONNECTED
+        airborne = st.airborne()
+        if not st.armed:
+            return VehicleState.EMERGENCY if (self._emergency and airborne) else VehicleState.LANDED
+        kind = self.sequence_kind
+        if st.landed_state == mm.MAV_LANDED_STATE_LANDING or (kind in ("land", "rtl") and airborne):
+            return VehicleState.LANDING
+        if kind == "takeoff" or st.landed_state == mm.MAV_LANDED_STATE_TAKEOFF:
+            return VehicleState.TAKING_OFF
+        return VehicleState.FLYING if airborne else VehicleState.ARMED

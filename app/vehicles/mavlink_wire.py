@@ -1,0 +1,240 @@
+"""The MAVLink 2 byte link: pymavlink transports (UDP, TCP, serial), signing, non-blocking reads.
+
+One `MavlinkWire` per connection. It never blocks (except `wait_readable`, used by connect()):
+`read()` drains what the OS already has, parses it and returns the good messages; malformed
+bytes (pymavlink BAD_DATA), unknown message ids (e.g. PX4's EVENT 410 / CURRENT_EVENT_SEQUENCE
+411, which pymavlink's dialect lacks) and bad signatures are counted and logged (rate-limited),
+never raised. `send()` swallows OS errors (a dead serial port, an unreachable UDP peer) into a
+counter: a write failure must not crash the loop, the link monitor reports the silence.
+
+MAVLink 2 is forced per connection (pymavlink would start in MAVLink 1 and switch only after it
+hears a MAVLink 2 packet, through a process-wide environment variable): the connection's parser
+and packer are replaced by the v2.0 dialect object, which still reads MAVLink 1 packets.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from app.errors import VehicleError
+
+log = logging.getLogger(__name__)
+
+# At most one log line per this many seconds per kind of wire trouble (a flood must not flood the log).
+_LOG_EVERY_S = 5.0
+
+_HOST_PORT = re.compile(r"^(?P<host>[A-Za-z0-9_.\-]*|\[[0-9A-Fa-f:]+\]):(?P<port>\d{1,5})$")
+
+
+@dataclass(frozen=True)
+class ConnectionSpec:
+    """A parsed connection string."""
+
+    kind: str          # "udpout" | "udpin" | "tcp" | "tcpin" | "serial"
+    address: str       # "host:port" or a device path
+    baud: int = 0      # serial only
+
+    def pymavlink_device(self) -> str:
+        if self.kind == "serial":
+            return self.address
+        return f"{self.kind}:{self.address}"
+
+
+def parse_connection(text: str, default_baud: int = 57600) -> ConnectionSpec:
+    """Parse and check a connection string; ValueError says what is wrong and what is allowed."""
+    allowed = ("udpout:HOST:PORT, udpin:HOST:PORT, udp:HOST:PORT (= udpin), tcp:HOST:PORT, "
+               "tcpin:HOST:PORT, serial:DEVICE[:BAUD] or a device path such as /dev/ttyACM0")
+    s = (text or "").strip()
+    if not s:
+        raise ValueError(f"empty connection string; use {allowed}")
+    kind, sep, rest = s.partition(":")
+    kind = kind.lower()
+    if kind in ("udpout", "udpin", "udp", "tcp", "tcpin"):
+        m = _HOST_PORT.match(rest)
+        if not m:
+            raise ValueError(f"connection {text!r}: expected {kind}:HOST:PORT")
+        port = int(m.group("port"))
+        if not 1 <= port <= 65535:
+            raise ValueError(f"connection {text!r}: port {port} is outside 1..65535")
+        host = m.group("host") or ("0.0.0.0" if kind in ("udpin", "udp", "tcpin") else "")
+        if not host:
+            raise ValueError(f"connection {text!r}: {kind} needs a host to send to")
+        return ConnectionSpec("udpin" if kind == "udp" else kind, f"{host}:{port}")
+    if kind == "serial":
+        device, _, baud_text = rest.rpartition(":") if re.search(r":\d+$", rest) else (rest, "", "")
+        if not device:
+            raise ValueError(f"connection {text!r}: expected serial:DEVICE[:BAUD]")
+        baud = int(baud_text) if baud_text else int(default_baud)
+        if baud <= 0:
+            raise ValueError(f"connection {text!r}: baud must be positive")
+        return ConnectionSpec("serial", device, baud)
+    if s.startswith("/dev/") or re.match(r"^COM\d+$", s, re.IGNORECASE):
+        return ConnectionSpec("serial", s, int(default_baud))
+    raise ValueError(f"connection {text!r} is not understood; use {allowed}")
+
+
+def signing_key_bytes(text: str) -> bytes | None:
+    """The 32-byte signing key: None (off), 64 hex digits taken as is, anything else hashed (SHA-256)."""
+    t = (text or "").strip()
+    if not t:
+        return None
+    if re.fullmatch(r"[0-9A-Fa-f]{64}", t):
+        return bytes.fromhex(t)
+    return hashlib.sha256(t.encode("utf-8")).digest()
+
+
+def _dialect():
+    # The ArduPilot dialect includes common.xml, so it decodes both flavours' messages.
+    from pymavlink.dialects.v20 import ardupilotmega
+
+    return ardupilotmega
+
+
+@dataclass
+class WireStats:
+    received: int = 0
+    sent: int = 0
+    bad_data: int = 0
+    unknown: int = 0
+    send_errors: int = 0
+    read_errors: int = 0
+    bad_signature: int = 0
+
+
+class MavlinkWire:
+    """A pymavlink connection forced to MAVLink 2, optionally signed. Not thread-safe: one owner."""
+
+    def __init__(self, connection: str, *, source_system: int, source_component: int, baud: int = 57600,
+                 signing_key: bytes | None = None, accept_unsigned: bool = False) -> None:
+        self.spec = parse_connection(connection, baud)
+        self.source_system = int(source_system)
+        self.source_component = int(source_component)
+        self.signing_key = signing_key
+        self.accept_unsigned = bool(accept_unsigned)
+        self.stats = WireStats()
+        self._conn: Any = None
+        self._last_log: dict[str, float] = {}
+        self._log_clock = 0.0  # advanced by read(now_s); only used to rate-limit log lines
+        self.mavlink = _dialect()
+
+    # --- life cycle ----------------------------------------------------------------------------
+    @property
+    def is_open(self) -> bool:
+        return self._conn is not None
+
+    @property
+    def mav(self) -> Any:
+        """The dialect's MAVLink object: message encoders (`mav.heartbeat_encode(...)`)."""
+        if self._conn is None:
+            raise VehicleError("MAVLink connection is not open")
+        return self._conn.mav
+
+    def open(self) -> None:
+        from pymavlink import mavutil
+
+        spec = self.spec
+        try:
+            if spec.kind == "serial":
+                conn = mavutil.mavlink_connection(spec.address, baud=spec.baud, source_system=self.source_system,
+                                                  source_component=self.source_component, autoreconnect=True)
+            elif spec.kind == "tcp":
+                # retries=1: connect() must fail in bounded time when nothing listens.
+                conn = mavutil.mavlink_connection(spec.pymavlink_device(), source_system=self.source_system,
+                                                  source_component=self.source_component, retries=1,
+                                                  autoreconnect=True)
+            else:
+                conn = mavutil.mavlink_connection(spec.pymavlink_device(), source_system=self.source_system,
+                                                  source_component=self.source_component)
+        except Exception as exc:  # pymavlink raises bare OSError/SerialException/ValueError
+            raise VehicleError(f"cannot open MAVLink connection {spec.pymavlink_device()!r}: {exc}") from exc
+        mav = self.mavlink.MAVLink(conn, srcSystem=self.source_system, srcComponent=self.source_component)
+        mav.robust_parsing = True
+        conn.mav = mav
+        conn.WIRE_PROTOCOL_VERSION = "2.0"
+        conn.first_byte = False  # stop pymavlink's auto-switching (it would touch os.environ)
+        if self.signing_key is not None:
+            accept = (lambda _mav, _msg_id: True) if self.accept_unsigned else None
+            conn.setup_signing(self.signing_key, sign_outgoing=True, allow_unsigned_callback=accept)
+        self._conn = conn
+        log.info("MAVLink 2 connection %s open (sys %d comp %d, signing %s)", spec.pymavlink_device(),
+                 self.source_system, self.source_component, "on" if self.signing_key else "off")
+
+    def close(self) -> None:
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            try:
+                conn.close()
+            except Exception as exc:  # closing a dead serial port can raise; nothing to do about it
+                log.debug("closing MAVLink connection: %s", exc)
+
+    # --- I/O -----------------------------------------------------------------------------------
+    def send(self, msg: Any) -> bool:
+        """Pack and write one message. False (and counted) when the OS refused the write."""
+        if self._conn is None:
+            return False
+        try:
+            self._conn.mav.send(msg)
+        except Exception as exc:  # OSError, SerialException, struct.error from a bad field
+            self.stats.send_errors += 1
+            self._log_limited("send", logging.WARNING, "MAVLink send failed (%s): %s", msg.get_type(), exc)
+            return False
+        self.stats.sent += 1
+        return True
+
+    def read(self, max_messages: int, now_s: float | None = None) -> list[Any]:
+        """Every complete, valid message available now (at most `max_messages`); never blocks."""
+        if now_s is not None:
+            self._log_clock = now_s
+        out: list[Any] = []
+        conn = self._conn
+        if conn is None:
+            return out
+        for _ in range(max_messages):
+            try:
+                msg = conn.recv_msg()
+            except Exception as exc:  # a socket reset, a serial unplug, a parser bug on garbage
+                self.stats.read_errors += 1
+                self._log_limited("read", logging.WARNING, "MAVLink read failed: %s", exc)
+                break
+            if msg is None:
+                break
+            mtype = msg.get_type()
+            if mtype == "BAD_DATA":
+                reason = getattr(msg, "reason", "")
+                if "signature" in str(reason).lower():
+                    self.stats.bad_signature += 1
+                    self._log_limited("sig", logging.WARNING, "MAVLink packet with a bad or missing signature "
+                                      "dropped (%d so far)", self.stats.bad_signature)
+                else:
+                    self.stats.bad_data += 1
+                    self._log_limited("bad", logging.WARNING, "malformed MAVLink bytes dropped (%s; %d so far)",
+                                      reason, self.stats.bad_data)
+                continue
+            if mtype.startswith("UNKNOWN_"):
+                self.stats.unknown += 1
+                self._log_limited("unknown:" + mtype, logging.INFO,
+                                  "MAVLink message %s is not in the dialect; ignored", mtype)
+                continue
+            self.stats.received += 1
+            out.append(msg)
+        return out
+
+    def wait_readable(self, timeout_s: float) -> bool:
+        """Block until bytes arrive or `timeout_s` passes (connect() only; the loop never calls this)."""
+        if self._conn is None:
+            return False
+        try:
+            return bool(self._conn.select(timeout_s))
+        except Exception:
+            return False
+
+    def _log_limited(self, key: str, level: int, fmt: str, *args: Any) -> None:
+        last = self._last_log.get(key)
+        if last is not None and self._log_clock - last < _LOG_EVERY_S and self._log_clock >= last:
+            return
+        self._last_log[key] = self._log_clock
+        log.log(level, fmt, *args)

@@ -1,0 +1,777 @@
+"""DJI Tello link over the Tello SDK 2.0 text protocol (UDP), through djitellopy.
+
+What the loop sees (the Vehicle contract in app/vehicles/base.py):
+- `connect()` sends `command` (SDK mode), waits for the `ok` and for the first state line, and
+  raises VehicleLinkLost / VehicleCommandRefused with the address in the message otherwise.
+- `send()` never blocks: `takeoff`, `land` and `stop` (which the drone answers only after it has
+  done them, seconds later) run one at a time in a command worker thread beside the loop; their
+  outcome comes back from `poll()` as takeoff_done / takeoff_failed / land_done / land_failed.
+- VELOCITY becomes `rc a b c d` (a = right, b = forward, c = up, d = yaw clockwise; -100..100,
+  full scale = the VehicleConfig max speeds, clamped). The rc packets go out at a steady
+  `rc_rate_hz` (default 20 Hz) from an rc pacer thread, so the wire rate does not depend on the
+  loop rate (a 30 Hz loop would otherwise give 33/67 ms gaps). The pacer is *not* an independent
+  heartbeat: it only repeats what the loop asked for, while the loop is alive:
+    * a setpoint older than `VehicleConfig.command_timeout_s` (no fresh VELOCITY) → rc 0 0 0 0
+      (hover) plus one `stop`; the Tello itself would keep flying the last rc for ever;
+    * no `poll()` for `tello.stall_land_after_s` while flying (the loop is dead) → the link sends
+      `land` itself and stops all rc. Chosen over "just stop the keepalive and let the 15 s
+      auto-land act" because it lands ~10 s sooner, descends under control instead of hovering
+      blind, and still leaves the drone's own 15 s auto-land as the backstop if `land` is lost.
+  While flying, the rc stream is also the keepalive: the Tello lands by itself 15 s after the last
+  command, and every rc packet counts as one.
+- HOVER → rc 0 0 0 0 (and `stop` once when hover starts, `stop_on_hover`). EMERGENCY → `emergency`
+  (sent three times back to back: it has no reply and UDP may drop one), and nothing else ever
+  sends it.
+- State lines (`key:value;`, ~10 Hz) → Telemetry (h cm → altitude_m, bat, pitch/roll/yaw, time =
+  motor time). battery ≤ `battery_low_pct` → "battery_low". No state line for
+  `state_timeout_s`, or two command replies missed in a row → "link_lost"; the worker then
+  re-sends `command` every `reconnect_interval_s` (a rebooted Tello needs it); fresh state again →
+  "link_restored". A drone that turns out to be on the ground with its motors stopped while we
+  believed it flying (15 s auto-land during an outage, a reboot, a crash) → "failsafe" and LANDED.
+
+Time: events and telemetry are stamped with the injected clock (the loop's `now_s`). The wire
+itself is real time (a Tello does not pause for a replay), so pacing, timeouts and loop-liveness
+use a real monotonic clock (`wall_clock`, a MonotonicClock unless a test passes another).
+
+djitellopy 2.5.0 keeps process-wide state: one command socket on local UDP 8889 with a reply
+thread, a state socket on 8890 with its own thread, and a `drones` dict keyed by the exact source
+IP of packets. `_DjiRuntime` creates these pieces itself (djitellopy's socket and reply thread,
+our own state receiver), so they can be released when the last link closes, and works around what
+would hurt in flight: djitellopy's state thread ends for good on one non-ASCII packet (ours logs
+and goes on); its blocking `send_command_with_return` is not used (whole-second timeouts enforced
+by its type checks, 100 ms polling, and a late reply to a timed-out command answers the next one;
+`request()` drops such strays first). See docs/tello.md.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from app.clock import Clock, MonotonicClock
+from app.config.sections.vehicle import VehicleConfig
+from app.errors import VehicleCommandRefused, VehicleError, VehicleLinkLost
+from app.messages import Event, Telemetry, VehicleCommand, VehicleState
+from app.vehicles.base import Vehicle
+
+log = logging.getLogger(__name__)
+
+SOURCE = "tello"
+RC_LIMIT = 100
+# A missed reply in a row this many times counts as a lost link even if state still trickles in.
+LINK_LOST_AFTER_TIMEOUTS = 2
+# Believed flying, but at most this high and with the motor-time counter frozen this long → on the ground.
+GROUND_HEIGHT_M = 0.1
+MOTORS_STOPPED_AFTER_S = 2.5
+# Height above which a drone found at connect() is taken to be airborne already.
+AIRBORNE_AT_CONNECT_M = 0.2
+BATTERY_LOW_HYSTERESIS_PCT = 5.0
+EMERGENCY_REPEATS = 3
+# Worker polling step while waiting for a reply (djitellopy's own is 100 ms).
+REPLY_POLL_S = 0.005
+# Receiver threads look at their stop flag this often.
+_RECEIVER_TICK_S = 0.1
+MAX_DATAGRAM_BYTES = 2048
+# Plausible ranges of state fields; values outside are logged and ignored (never flown on).
+_STATE_RANGES = {"bat": (0, 100), "h": (-1000, 100000), "pitch": (-180, 180), "roll": (-180, 180),
+                 "yaw": (-360, 360), "time": (0, 10 ** 7), "tof": (0, 100000)}
+
+
+def rc_values(vx_m_s: float, vy_m_s: float, vz_m_s: float, yaw_rate_deg_s: float,
+              cfg: VehicleConfig) -> tuple[int, int, int, int]:
+    """Body-frame setpoint → the four `rc` channels (a right, b forward, c up, d yaw cw), -100..100.
+
+    Full scale is the VehicleConfig limit of each axis; non-finite parts become 0 (never garbage).
+    """
+    def chan(v: float, full_scale: float) -> int:
+        v = float(v)
+        if not math.isfinite(v):
+            return 0
+        return int(max(-RC_LIMIT, min(RC_LIMIT, round(v / full_scale * RC_LIMIT))))
+
+    return (chan(vy_m_s, cfg.max_speed_m_s), chan(vx_m_s, cfg.max_speed_m_s),
+            chan(vz_m_s, cfg.max_climb_m_s), chan(yaw_rate_deg_s, cfg.max_yaw_rate_deg_s))
+
+
+def rc_text(channels: tuple[int, int, int, int]) -> str:
+    return "rc {} {} {} {}".format(*channels)
+
+
+def state_fields(state: dict[str, Any]) -> dict[str, float]:
+    """The usable numeric fields of one parsed state line; implausible values are dropped (logged)."""
+    out: dict[str, float] = {}
+    for key, value in state.items():
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            continue
+        v = float(value)
+        lo_hi = _STATE_RANGES.get(key)
+        if not math.isfinite(v) or (lo_hi is not None and not (lo_hi[0] <= v <= lo_hi[1])):
+            log.warning("tello: ignoring implausible state field %s=%r", key, value)
+            continue
+        out[key] = v
+    return out
+
+
+class _StateReceiver:
+    """Receives the Tello state lines on local UDP `port` and files them where djitellopy would.
+
+    Replaces djitellopy's own state thread, which ends for good on the first non-ASCII packet and
+    whose socket cannot be closed from outside. Lines are parsed with djitellopy's parser into
+    `drones[ip]["state"]` (a new dict per packet), for addresses that have a link open.
+    """
+
+    def __init__(self, dt: Any, port: int) -> None:
+        self._dt = dt
+        self.port = port
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind(("", port))
+        except OSError as exc:
+            self._sock.close()
+            raise VehicleError(f"local UDP port {port} (Tello state) is in use by another program "
+                               f"(another handpilot, a Tello app?): {exc.strerror or exc}") from exc
+        self._sock.settimeout(_RECEIVER_TICK_S)
+        self._stop = threading.Event()
+        self.malformed = 0
+        self._thread = threading.Thread(target=self._run, name="tello-state-rx", daemon=True)
+        self._thread.start()
+
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data, addr = self._sock.recvfrom(MAX_DATAGRAM_BYTES)
+            except socket.timeout:
+                continue
+            except OSError as exc:
+                if not self._stop.is_set():
+                    log.error("tello: state socket failed: %s", exc)
+                return
+            try:
+                self._file(data, addr[0])
+            except Exception:  # one bad packet must never end state reception
+                log.exception("tello: state packet %r from %s broke the parser", data[:64], addr[0])
+
+    def _file(self, data: bytes, ip: str) -> None:
+        slot = self._dt.drones.get(ip)
+        if slot is None:
+            return  # not from a drone we talk to
+        try:
+            text = data.decode("ascii")
+        except UnicodeDecodeError:
+            self._malformed(ip, "not ASCII", data)
+            return
+        parsed = self._dt.Tello.parse_state(text)
+        if not parsed and text.strip() != "ok":
+            self._malformed(ip, "no key:value fields", data)
+            return
+        slot["state"] = parsed
+
+    def _malformed(self, ip: str, why: str, data: bytes) -> None:
+        self.malformed += 1
+        if self.malformed <= 10 or self.malformed % 100 == 0:
+            log.warning("tello: malformed state packet from %s (%s, #%d): %r", ip, why, self.malformed, data[:64])
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0 + 2 * _RECEIVER_TICK_S)
+        self._sock.close()
+
+
+class _DjiRuntime:
+    """djitellopy's process-wide pieces: its command socket (local UDP 8889) with its reply thread
+    (`Tello.udp_response_receiver`, djitellopy's own code), and our state receiver.
+
+    djitellopy creates these on the first `Tello()` and never releases them. We create them
+    ourselves (setting `threads_initialized`, so `Tello()` reuses them), count the links using
+    them, and release everything when the last link closes: ports free, no thread left behind.
+    """
+
+    def __init__(self, dt: Any, state_port: int) -> None:
+        self.dt = dt
+        self.users = 0
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind(("", dt.Tello.CONTROL_UDP_PORT))
+        except OSError as exc:
+            sock.close()
+            raise VehicleError(f"local UDP port {dt.Tello.CONTROL_UDP_PORT} (Tello command replies) is in use by "
+                               f"another program (another handpilot, a Tello app?): {exc.strerror or exc}") from exc
+        try:
+            self.state = _StateReceiver(dt, state_port)
+        except VehicleError:
+            sock.close()
+            raise
+        dt.client_socket = sock
+        dt.Tello.STATE_UDP_PORT = state_port
+        dt.threads_initialized = True
+        self.sock = sock
+        self.reply_thread = self._start_reply_thread()
+
+    def _start_reply_thread(self) -> threading.Thread:
+        th = threading.Thread(target=self.dt.Tello.udp_response_receiver,
+                              name="tello-reply-rx (udp_response_receiver)", daemon=True)
+        th.start()
+        return th
+
+    def ensure_alive(self) -> None:
+        if not self.reply_thread.is_alive() and self.sock.fileno() >= 0:
+            log.warning("tello: djitellopy's reply receiver had stopped; restarting it")
+            self.reply_thread = self._start_reply_thread()
+        if not self.state.alive():
+            log.warning("tello: the state receiver had stopped; restarting it")
+            self.state = _StateReceiver(self.dt, self.state.port)
+
+    def release(self) -> None:
+        dt = self.dt
+        self.state.stop()
+        level = dt.Tello.LOGGER.level
+        dt.Tello.LOGGER.setLevel(logging.CRITICAL)  # its thread logs the error that ends it
+        try:
+            try:
+                self.sock.shutdown(socket.SHUT_RDWR)  # wakes its blocked recvfrom (Linux, even unconnected)
+            except OSError:
+                pass
+            self.sock.close()
+            self.reply_thread.join(timeout=2.0)
+        finally:
+            dt.Tello.LOGGER.setLevel(level)
+        if self.reply_thread.is_alive():
+            log.warning("tello: djitellopy's reply thread did not stop")
+        dt.threads_initialized = False
+
+
+_runtime_lock = threading.Lock()
+_runtime: _DjiRuntime | None = None
+
+
+class _DjiWire:
+    """One Tello address on djitellopy's process-wide runtime."""
+
+    def __init__(self, host: str, command_port: int, state_port: int) -> None:
+        global _runtime
+        try:
+            from djitellopy import tello as dt
+        except ImportError as exc:  # djitellopy pulls in PyAV (`av`) at import time
+            raise VehicleError(f"the Tello link needs djitellopy (and its dependency PyAV): {exc}") from exc
+        self._dt = dt
+        self.host = host
+        self.address = (host, int(command_port))
+        # Its logger prints every rc packet at INFO on its own handler; route it through ours.
+        dt.Tello.LOGGER.setLevel(logging.WARNING)
+        dt.Tello.LOGGER.removeHandler(dt.Tello.HANDLER)
+        with _runtime_lock:
+            if _runtime is None:
+                if dt.threads_initialized:
+                    raise VehicleError("djitellopy was already started elsewhere in this process (a Tello() "
+                                       "made outside app.vehicles.tello); its threads cannot be shared safely")
+                _runtime = _DjiRuntime(dt, int(state_port))
+            elif _runtime.state.port != int(state_port):
+                raise VehicleError(f"Tello state is already received on UDP {_runtime.state.port} in this process; "
+                                   f"vehicle.tello.state_port={state_port} cannot be used as well")
+            self._runtime = _runtime
+            _runtime.users += 1
+        self._tello = dt.Tello(host=host, retry_count=1)  # reuses the runtime: binds nothing
+        # djitellopy sends to (host, 8889); the command port is ours to choose (a simulator: 9889).
+        self._tello.address = self.address
+        self._send_errors = 0
+        self._closed = False
+
+    def ensure_receivers(self) -> None:
+        self._runtime.ensure_alive()
+
+    def _slot(self) -> dict[str, Any]:
+        slot = self._dt.drones.get(self.host)
+        if slot is None:  # another link for this host closed it
+            slot = {"responses": [], "state": {}}
+            self._dt.drones[self.host] = slot
+        return slot
+
+    def state(self) -> dict[str, Any]:
+        """The latest parsed state line (a new dict object per packet)."""
+        return self._slot()["state"]
+
+    # --- sending --------------------------------------------------------------------------
+    def send(self, text: str) -> bool:
+        """Fire and forget (rc, emergency). False if the OS refused (no network)."""
+        try:
+            self._tello.send_command_without_return(text)
+            self._send_errors = 0
+            return True
+        except OSError as exc:
+            self._send_errors += 1
+            if self._send_errors in (1, 10) or self._send_errors % 100 == 0:
+                log.warning("tello: cannot send %r to %s:%d: %s (x%d)", text, *self.address,
+                            exc.strerror or exc, self._send_errors)
+            return False
+
+    def request(self, text: str, timeout_s: float, abort: threading.Event) -> str | None:
+        """Send and wait for the reply; None on timeout (or abort). Malformed replies are skipped."""
+        responses = self._slot()["responses"]
+        if responses:  # a late reply to an earlier command must not answer this one
+            log.warning("tello: discarding %d unexpected reply packet(s) before %r: %r",
+                        len(responses), text, responses[:3])
+            responses.clear()
+        if not self.send(text):
+            return None
+        deadline = time.monotonic() + timeout_s
+        while True:
+            while responses:
+                raw = responses.pop(0)
+                try:
+                    reply = raw.decode("utf-8").strip()
+                except (UnicodeDecodeError, AttributeError):
+                    log.warning("tello: malformed reply to %r ignored: %r", text, raw[:64])
+                    continue
+                if not reply or len(reply) > 200 or not reply.isprintable():
+                    log.warning("tello: malformed reply to %r ignored: %r", text, reply[:64])
+                    continue
+                return reply
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return None
+            if abort.wait(min(REPLY_POLL_S, remaining)):
+                return None
+
+    def close(self) -> None:
+        """Drop our address; the last link to close releases the sockets and threads."""
+        global _runtime
+        if self._closed:
+            return
+        self._closed = True
+        self._dt.drones.pop(self.host, None)
+        with _runtime_lock:
+            self._runtime.users -= 1
+            if self._runtime.users == 0 and _runtime is self._runtime:
+                self._runtime.release()
+                _runtime = None
+
+
+@dataclass
+class _Job:
+    kind: str       # "takeoff" | "land" | "stop" | "reconnect" | "query"
+    text: str
+    timeout_s: float
+    detail: dict[str, Any]
+
+
+class TelloVehicle(Vehicle):
+    name = "tello"
+
+    def __init__(self, cfg: VehicleConfig, clock: Clock, *, wall_clock: Clock | None = None) -> None:
+        self.cfg = cfg
+        self.tcfg = cfg.tello
+        self.clock = clock
+        self._wall = wall_clock or MonotonicClock()
+        self._lock = threading.RLock()
+        self._abort = threading.Event()
+        self._jobs: queue.Queue[_Job | None] = queue.Queue()
+        self._threads: list[threading.Thread] = []
+        self._wire: _DjiWire | None = None
+        self._pending: list[tuple[str, dict[str, Any]]] = []  # events waiting for poll()
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        self._state = VehicleState.DISCONNECTED
+        self._rc = (0, 0, 0, 0)
+        self._rc_wall_s: float | None = None     # when the current VELOCITY setpoint was received
+        self._timeout_hover = False              # rc went to hover because the setpoint expired
+        self._last_poll_wall_s = 0.0
+        self._stop_pending = False
+        self._reconnect_pending = False
+        self._last_reconnect_wall_s = -math.inf
+        self._link_ok = False
+        self._link_lost_wall_s: float | None = None
+        self._missed_replies = 0
+        self._last_state_obj: Any = None
+        self._last_state_wall_s = -math.inf
+        self._state_t_s: float | None = None
+        self._fields: dict[str, float] = {}
+        self._battery_low_sent = False
+        self._motor_time_s: float | None = None
+        self._motor_change_wall_s = 0.0
+        self.rc_packets_sent = 0
+        self.state_packets = 0
+
+    # --- link -----------------------------------------------------------------------------
+    def connect(self, now_s: float) -> None:
+        t = self.tcfg
+        if self._state is not VehicleState.DISCONNECTED:
+            return
+        self._abort.clear()
+        self._reset_state()
+        if self._wire is None:
+            self._wire = _DjiWire(t.host, t.command_port, t.state_port)
+        wire = self._wire
+        wire.ensure_receivers()
+        where = f"{t.host}:{t.command_port}"
+        reply = None
+        for attempt in range(1, t.connect_attempts + 1):
+            reply = wire.request("command", t.connect_timeout_s, self._abort)
+            if reply is not None:
+                break
+            log.warning("tello: no reply to 'command' from %s (attempt %d/%d)", where, attempt, t.connect_attempts)
+        if reply is None:
+            self._close_wire()
+            raise VehicleLinkLost(f"no reply from the Tello at {where} to 'command' after {t.connect_attempts} "
+                                  f"attempt(s) of {t.connect_timeout_s} s: is it on, and is this computer on its "
+                                  "Wi-Fi (TELLO-xxxxxx)? Check vehicle.tello.host/command_port")
+        if not reply.lower().startswith("ok"):
+            self._close_wire()
+            raise VehicleCommandRefused(f"the Tello at {where} refused SDK mode ('command'): {reply!r}")
+        deadline = self._wall.now_s() + t.connect_timeout_s
+        while not state_fields(wire.state()):
+            if self._wall.now_s() >= deadline:
+                self._close_wire()
+                raise VehicleLinkLost(f"the Tello at {where} answered 'command' but sent no state line to local "
+                                      f"UDP {t.state_port} within {t.connect_timeout_s} s (a firewall, or another "
+                                      "program on that port?)")
+            self._abort.wait(0.01)
+        wall = self._wall.now_s()
+        with self._lock:
+            self._state = VehicleState.LANDED
+            self._link_ok = True
+            self._last_poll_wall_s = wall
+            self._ingest_state(now_s, wall)
+            altitude = self._fields.get("h", 0.0) / 100.0
+            if altitude > AIRBORNE_AT_CONNECT_M:  # a restarted program finds its drone in the air
+                self._state = VehicleState.FLYING
+                self._motor_change_wall_s = wall
+        self._start_threads()
+        self._emit("connected", host=t.host, port=t.command_port,
+                       battery_pct=self._fields.get("bat"), airborne=self._state is VehicleState.FLYING)
+
+    def close(self) -> None:
+        self._abort.set()
+        self._jobs.put(None)
+        for th in self._threads:
+            th.join(timeout=5.0)
+            if th.is_alive():
+                log.error("tello: thread %s did not stop", th.name)
+        self._threads = []
+        self._jobs = queue.Queue()
+        self._close_wire()
+        with self._lock:
+            self._state = VehicleState.DISCONNECTED
+            self._link_ok = False
+
+    def _close_wire(self) -> None:
+        if self._wire is not None:
+            self._wire.close()
+            self._wire = None
+
+    def _start_threads(self) -> None:
+        self._threads = [threading.Thread(target=self._worker_main, name="tello-cmd", daemon=True),
+                         threading.Thread(target=self._pacer_main, name="tello-rc", daemon=True)]
+        for th in self._threads:
+            th.start()
+
+    @property
+    def state(self) -> VehicleState:
+        return self._state
+
+    def send(self, cmd: VehicleCommand) -> None:
+        if self._wire is None or self._state is VehicleState.DISCONNECTED:
+            raise VehicleError("tello: send() before connect()")
+        super().send(cmd)
+
+    # --- command handlers (loop thread; never block) ----------------------------------------
+    def _arm(self, cmd: VehicleCommand) -> None:
+        # The Tello arms by itself on `takeoff`; ARM is bookkeeping so the state machine sees it.
+        with self._lock:
+            if self._state is VehicleState.LANDED:
+                self._state = VehicleState.ARMED
+                self._emit("armed")
+            elif self._state is not VehicleState.ARMED:
+                self._emit("command_failed", command="arm", reason=f"refused in state {self._state.value}")
+
+    def _disarm(self, cmd: VehicleCommand) -> None:
+        with self._lock:
+            if self._state is VehicleState.ARMED:
+                self._state = VehicleState.LANDED
+                self._emit("disarmed")
+            elif self._state is not VehicleState.LANDED:
+                self._emit("command_failed", command="disarm", reason=f"refused in state {self._state.value}")
+
+    def _takeoff(self, cmd: VehicleCommand) -> None:
+        with self._lock:
+            if self._state not in (VehicleState.LANDED, VehicleState.ARMED):
+                self._emit("takeoff_failed", reason=f"refused in state {self._state.value}")
+                return
+            self._state = VehicleState.TAKING_OFF
+            self._clear_setpoint()
+            self._jobs.put(_Job("takeoff", "takeoff", self.tcfg.takeoff_timeout_s, {}))
+
+    def _land(self, cmd: VehicleCommand) -> None:
+        self._start_land("requested")
+
+    def _start_land(self, reason: str) -> bool:
+        with self._lock:
+            if self._state is VehicleState.ARMED:  # on the ground: nothing to do but disarm
+                self._state = VehicleState.LANDED
+                self._emit("land_done", reason=reason)
+                return True
+            if self._state not in (VehicleState.FLYING, VehicleState.TAKING_OFF):
+                return False  # landed, landing, emergency: nothing to add
+            self._state = VehicleState.LANDING
+            self._clear_setpoint()
+            self._jobs.put(_Job("land", "land", self.tcfg.land_timeout_s, {"reason": reason}))
+            return True
+
+    def _hover(self, cmd: VehicleCommand) -> None:
+        with self._lock:
+            moving = self._rc_wall_s is not None and not self._timeout_hover
+            self._clear_setpoint()
+            if moving and self._state is VehicleState.FLYING:
+                self._queue_stop()
+
+    def _velocity(self, cmd: VehicleCommand) -> None:
+        values = (cmd.vx_m_s, cmd.vy_m_s, cmd.vz_m_s, cmd.yaw_rate_deg_s)
+        with self._lock:
+            if not all(math.isfinite(v) for v in values):
+                self._clear_setpoint()
+                self._emit("command_failed", command="velocity", reason="non-finite setpoint")
+                return
+            self._rc = rc_values(*values, self.cfg)
+            self._rc_wall_s = self._wall.now_s()
+            self._timeout_hover = False
+
+    def _emergency(self, cmd: VehicleCommand) -> None:
+        assert self._wire is not None
+        for _ in range(EMERGENCY_REPEATS):
+            self._wire.send("emergency")
+        with self._lock:
+            self._drop_jobs()
+            self._clear_setpoint()
+            if self._state in (VehicleState.TAKING_OFF, VehicleState.FLYING, VehicleState.LANDING):
+                self._state = VehicleState.EMERGENCY
+                self._motor_change_wall_s = self._wall.now_s()
+            self._emit("emergency_stop")
+
+    def _clear_setpoint(self) -> None:
+        self._rc = (0, 0, 0, 0)
+        self._rc_wall_s = None
+        self._timeout_hover = False
+
+    def _queue_stop(self) -> None:
+        if self.tcfg.stop_on_hover and not self._stop_pending:
+            self._stop_pending = True
+            self._jobs.put(_Job("stop", "stop", self.tcfg.reply_timeout_s, {}))
+
+    def _drop_jobs(self) -> None:
+        try:
+            while True:
+                job = self._jobs.get_nowait()
+                if job is None:
+                    self._jobs.put(None)
+                    return
+        except queue.Empty:
+            pass
+        self._stop_pending = False
+        self._reconnect_pending = False
+
+    # --- poll (loop thread) -----------------------------------------------------------------
+    def poll(self, now_s: float) -> list[Event]:
+        wall = self._wall.now_s()
+        wire = self._wire
+        with self._lock:
+            self._last_poll_wall_s = wall
+            if wire is None or self._state is VehicleState.DISCONNECTED:
+                return self._drain(now_s)
+        wire.ensure_receivers()
+        with self._lock:
+            self._ingest_state(now_s, wall)
+            self._check_link(wall)
+            self._check_grounded(wall)
+            return self._drain(now_s)
+
+    def _ingest_state(self, now_s: float, wall: float) -> None:
+        assert self._wire is not None
+        st = self._wire.state()
+        if st is self._last_state_obj:
+            return
+        self._last_state_obj = st
+        fields = state_fields(st)
+        if not fields:
+            if st:
+                log.warning("tello: state line without usable fields ignored: %r", dict(list(st.items())[:5]))
+            return
+        self.state_packets += 1
+        self._fields.update(fields)
+        self._state_t_s = float(now_s)
+        self._last_state_wall_s = wall
+        if "time" in fields and fields["time"] != self._motor_time_s:
+            self._motor_time_s = fields["time"]
+            self._motor_change_wall_s = wall
+        bat = fields.get("bat")
+        if bat is not None:
+            if bat <= self.tcfg.battery_low_pct and not self._battery_low_sent:
+                self._battery_low_sent = True
+                self._emit("battery_low", battery_pct=bat)
+            elif bat >= self.tcfg.battery_low_pct + BATTERY_LOW_HYSTERESIS_PCT:
+                self._battery_low_sent = False
+
+    def _check_link(self, wall: float) -> None:
+        t = self.tcfg
+        state_age_s = wall - self._last_state_wall_s
+        healthy = state_age_s <= t.state_timeout_s and self._missed_replies < LINK_LOST_AFTER_TIMEOUTS
+        if self._link_ok and not healthy:
+            self._link_ok = False
+            self._link_lost_wall_s = wall
+            reason = "no state" if state_age_s > t.state_timeout_s else "no replies"
+            self._emit("link_lost", reason=reason, state_age_s=round(min(state_age_s, 1e6), 3))
+        elif not self._link_ok and state_age_s <= t.state_timeout_s and self._last_state_wall_s > (
+                self._link_lost_wall_s or -math.inf) and self._missed_replies < LINK_LOST_AFTER_TIMEOUTS:
+            self._link_ok = True
+            outage = wall - (self._link_lost_wall_s or wall)
+            self._link_lost_wall_s = None
+            self._emit("link_restored", outage_s=round(outage, 3))
+        if not self._link_ok and not self._reconnect_pending and \
+                wall - self._last_reconnect_wall_s >= t.reconnect_interval_s:
+            self._reconnect_pending = True
+            self._last_reconnect_wall_s = wall
+            self._jobs.put(_Job("reconnect", "command", t.reply_timeout_s, {}))
+
+    def _check_grounded(self, wall: float) -> None:
+        """We believe it flies, but it sits on the ground with its motors stopped: say so, once."""
+        if self._state not in (VehicleState.FLYING, VehicleState.EMERGENCY) or not self._link_ok:
+            return
+        h = self._fields.get("h")
+        if h is None or h / 100.0 > GROUND_HEIGHT_M:
+            return
+        if wall - self._motor_change_wall_s < MOTORS_STOPPED_AFTER_S:
+            return
+        was = self._state
+        self._state = VehicleState.LANDED
+        self._clear_setpoint()
+        if was is VehicleState.FLYING:
+            self._emit("failsafe", reason="vehicle on the ground with motors stopped (auto-land, reboot "
+                                          "or crash while the link believed it flying)", state="landed")
+
+    # --- events -----------------------------------------------------------------------------
+    def _emit(self, type_: str, **detail: Any) -> None:
+        """From any thread: queued until the next poll(), which stamps it with the loop's time."""
+        with self._lock:
+            self._pending.append((type_, detail))
+
+    def _drain(self, now_s: float) -> list[Event]:
+        out = [Event(t_s=float(now_s), type=t, source=SOURCE, detail=d) for t, d in self._pending]
+        self._pending = []
+        return out
+
+    def telemetry(self) -> Telemetry:
+        with self._lock:
+            f = self._fields
+            h = f.get("h")
+            return Telemetry(
+                t_s=self._state_t_s if self._state_t_s is not None else self.clock.now_s(),
+                state=self._state, link_ok=self._link_ok,
+                altitude_m=h / 100.0 if h is not None else None,
+                battery_pct=f.get("bat"), position_m=None,  # no position without mission pads
+                yaw_deg=f.get("yaw"), roll_deg=f.get("roll"), pitch_deg=f.get("pitch"),
+                flight_time_s=f.get("time"))
+
+    def state_values(self) -> dict[str, float]:
+        """Every numeric field of the latest state lines (templ, temph, baro, tof, agx, ...)."""
+        with self._lock:
+            return dict(self._fields)
+
+    # --- command worker thread --------------------------------------------------------------
+    def _worker_main(self) -> None:
+        while not self._abort.is_set():
+            job = self._jobs.get()
+            if job is None or self._abort.is_set():
+                return
+            wire = self._wire
+            if wire is None:
+                return
+            reply = wire.request(job.text, job.timeout_s, self._abort)
+            if self._abort.is_set():
+                return
+            self._on_reply(job, reply)
+
+    def _on_reply(self, job: _Job, reply: str | None) -> None:
+        ok = reply is not None and reply.lower().startswith("ok")
+        with self._lock:
+            if reply is None:
+                self._missed_replies += 1
+            else:
+                self._missed_replies = 0
+            airborne_guess = self._fields.get("h", 0.0) / 100.0 > AIRBORNE_AT_CONNECT_M
+            reason = "no reply (timeout)" if reply is None else reply
+            if job.kind == "takeoff":
+                if self._state is VehicleState.TAKING_OFF:
+                    if ok or (reply is None and airborne_guess):
+                        self._state = VehicleState.FLYING
+                        self._motor_change_wall_s = self._wall.now_s()
+                    else:
+                        self._state = VehicleState.LANDED
+                if ok:
+                    self._emit("takeoff_done", altitude_m=self._fields.get("h", 0.0) / 100.0)
+                else:
+                    self._emit("takeoff_failed", reason=reason, airborne=self._state is VehicleState.FLYING)
+            elif job.kind == "land":
+                if ok:
+                    if self._state is VehicleState.LANDING:
+                        self._state = VehicleState.LANDED
+                    self._emit("land_done", **job.detail)
+                else:
+                    if self._state is VehicleState.LANDING:
+                        on_ground = reply is None and not airborne_guess and self._link_ok
+                        self._state = VehicleState.LANDED if on_ground else VehicleState.FLYING
+                        self._motor_change_wall_s = self._wall.now_s()
+                    self._emit("land_failed", reason=reason, **job.detail)
+            elif job.kind == "stop":
+                self._stop_pending = False
+                if not ok:
+                    self._emit("command_failed", command="stop", reason=reason)
+            elif job.kind == "reconnect":
+                self._reconnect_pending = False
+                if reply is not None and not ok:
+                    log.warning("tello: reconnect 'command' answered %r", reply)
+
+    # --- rc pacer thread --------------------------------------------------------------------
+    def _pacer_main(self) -> None:
+        period_s = 1.0 / self.tcfg.rc_rate_hz
+        next_s = self._wall.now_s()
+        while True:
+            next_s += period_s
+            delay_s = next_s - self._wall.now_s()
+            if delay_s < -period_s:  # fell far behind (suspended process): resync, never burst
+                next_s = self._wall.now_s()
+                delay_s = 0.0
+            if self._abort.wait(max(0.0, delay_s)):
+                return
+            text = self._pace_tick(self._wall.now_s())
+            if text is not None and self._wire is not None:
+                if self._wire.send(text):
+                    self.rc_packets_sent += 1
+
+    def _pace_tick(self, wall: float) -> str | None:
+        """What to put on the wire now (None: nothing). Runs in the pacer thread."""
+        with self._lock:
+            if self._state is not VehicleState.FLYING:
+                return None
+            if wall - self._last_poll_wall_s > self.tcfg.stall_land_after_s:
+                # The loop is dead: nobody else can land the drone, so the link does.
+                log.error("tello: no poll() for %.1f s while flying: landing", wall - self._last_poll_wall_s)
+                self._emit("failsafe", reason="loop_stalled", action="land",
+                           stalled_s=round(wall - self._last_poll_wall_s, 3))
+                self._start_land("loop_stalled")
+                return None
+            if self._rc_wall_s is not None and wall - self._rc_wall_s <= self.cfg.command_timeout_s:
+                return rc_text(self._rc)
+            if self._rc_wall_s is not None and not self._timeout_hover:
+                self._timeout_hover = True
+                self._rc = (0, 0, 0, 0)
+                self._emit("command_timeout", timeout_s=self.cfg.command_timeout_s)
+                self._queue_stop()
+            return rc_text((0, 0, 0, 0))
