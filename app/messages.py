@@ -290,7 +290,7 @@ class ControllerStatus:
     """For the HUD and the report: what the controller believes now."""
 
     mode: str              # "command" | "control"
-    flight_state: str      # "disarmed" | "armed" | "flying" | "landing"
+    flight_state: str      # "disarmed" | "armed" | "taking_off" | "flying" | "landing"
     speed_level: int       # 1..5
     channels: ControlChannels
     active_safety: tuple[str, ...]  # names of active safety events

@@ -15,13 +15,15 @@ from __future__ import annotations
 import math
 from collections import deque
 
+import numpy as np
+
 from app.messages import Event
 
 SOURCE = "loop"
 # Hysteresis: leave the lagging state only when the mean is this fraction of the budget or less.
 _RECOVER_FRACTION = 0.8
-# Step-time distribution: a bounded reservoir of the most recent steps, for p50/p99 (memory stays
-# flat in long runs); max is tracked over all steps.
+# Step-time distribution: a preallocated ring of the most recent steps, for p50/p99 (memory is
+# allocated once and stays flat in long runs); max is tracked over all steps.
 _HISTORY_STEPS = 100_000
 
 
@@ -41,7 +43,7 @@ class RateKeeper:
         self.steps = 0
         self.skipped_ticks = 0
         self.max_step_s = 0.0
-        self._history: deque[float] = deque(maxlen=_HISTORY_STEPS)
+        self._history = np.zeros(_HISTORY_STEPS, dtype=np.float64)
 
     # --- schedule -----------------------------------------------------------------------------
     def next_tick_s(self) -> float:
@@ -72,7 +74,7 @@ class RateKeeper:
         self._window_sum += step_s
         self.steps += 1
         self.max_step_s = max(self.max_step_s, step_s)
-        self._history.append(step_s)
+        self._history[(self.steps - 1) % _HISTORY_STEPS] = step_s
         mean = self.mean_step_s
         if not self.lagging and len(self._window) == self._window.maxlen and mean > self.budget_s:
             self.lagging = True
@@ -86,11 +88,12 @@ class RateKeeper:
 
     def percentile_s(self, q: float) -> float:
         """q in 0..100 over the recent step history (nearest-rank); 0 without steps."""
-        if not self._history:
+        n = min(self.steps, _HISTORY_STEPS)
+        if n == 0:
             return 0.0
-        data = sorted(self._history)
+        data = np.sort(self._history[:n])
         k = min(len(data) - 1, max(0, math.ceil(q / 100.0 * len(data)) - 1))
-        return data[k]
+        return float(data[k])
 
     def stats_ms(self) -> dict[str, float]:
         return {"step_p50_ms": round(self.percentile_s(50) * 1e3, 3),

@@ -126,16 +126,19 @@ class ReplayResult:
 
 def run_replay(source_path: str | Path, cfg: Any, *, fast: bool = True, record_path: str | Path | None = None,
                observers: tuple[LoopObserver, ...] = (), use_frames: bool = False,
-               progress: bool = False) -> ReplayResult:
-    """Replay `source_path` through the full loop with the stages and vehicle of `cfg`."""
+               progress: bool = False, stages: Any = None, vehicle: Any = None) -> ReplayResult:
+    """Replay `source_path` through the full loop with the stages and vehicle of `cfg`
+    (`stages` / `vehicle` replace the configured ones, e.g. a vehicle already connected elsewhere)."""
     from app.clock import MonotonicClock, ReplayClock
     from app.loop import ControlLoop
     from app.wiring import build_replay_source, build_stages, build_vehicle_for, recorder_for
 
     clock = ReplayClock() if fast else MonotonicClock()
     source = build_replay_source(source_path, cfg, blocking=fast, use_frames=use_frames)
-    stages = build_stages(cfg, source.kind)
-    vehicle = build_vehicle_for(cfg, clock)
+    if stages is None:
+        stages = build_stages(cfg, source.kind)
+    if vehicle is None:
+        vehicle = build_vehicle_for(cfg, clock)
     collector = ReportCollector()
     obs: list[LoopObserver] = [collector, *observers]
     recorder = None

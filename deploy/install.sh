@@ -96,7 +96,7 @@ while IFS= read -r -d '' f; do
   rel=${f#"$SRC"/}
   install_file "$f" "$DEST/$rel" 0644
 done < <(find "$SRC" \( -name .git -o -name __pycache__ -o -name '*.egg-info' -o -name .pytest_cache \
-           -o -name .hypothesis -o -path "$SRC/models/.cache" -o -name recordings \) -prune -o -type f -print0)
+           -o -name .hypothesis -o -path "$SRC/models/.cache" -o -path "$SRC/models/mediapipe" -o -name recordings \) -prune -o -type f -print0)
 chmod 0755 "$DEST/deploy/install.sh"
 
 # 4. The virtual environment. On Jetson, onnxruntime-gpu and pyrealsense2 are not on PyPI:

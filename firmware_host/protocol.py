@@ -155,6 +155,7 @@ class GloveDecoder:
         self._buf = bytearray()
         self._base = 0            # stream offset of self._buf[0]
         self._locked: Framing | None = None
+        self._last_start: int | None = None   # buffer index of the last frame taken while in sync
         self._last_counter: int | None = None
         self._max_buffer = max(4 * self._max_len, int(max_buffer_bytes))
         self.stats = DecoderStats()
@@ -167,6 +168,7 @@ class GloveDecoder:
         """Forget partial data and the counter (e.g. after a reconnect)."""
         self._buf.clear()
         self._locked = None
+        self._last_start = None
         self._last_counter = None
 
     # -- frame checks
@@ -217,10 +219,14 @@ class GloveDecoder:
         """End of stream: accept a last frame that has no successor to confirm it."""
         out: list[RawFrame] = []
         self._process(out, final=True)
-        self.stats.bytes_discarded += len(self._buf)
+        kept = 0
+        if self._locked is not None and self._last_start is not None:
+            kept = min(len(self._buf), self._last_start + SPECS[self._locked].length)
+        self.stats.bytes_discarded += len(self._buf) - kept
         self._base += len(self._buf)
         self._buf.clear()
         self._locked = None
+        self._last_start = None
         return out
 
     def _find_header(self, start: int) -> tuple[int, Framing] | None:
@@ -242,22 +248,30 @@ class GloveDecoder:
         return -1
 
     def _process(self, out: list[RawFrame], final: bool) -> None:
-        p = 0
         buf = self._buf
+        if self._locked is not None and self._last_start is not None:
+            p = self._last_start + SPECS[self._locked].length
+        else:
+            p = 0
+            self._last_start = None
         while True:
             if self._locked is not None:
                 fr = self._locked
                 r = self._check_at(p, fr)
                 if r == 1:
                     self._emit(p, fr, out)
+                    self._last_start = p
                     p += SPECS[fr].length
                     continue
                 if r == -1:
                     break  # wait for the rest of the frame
-                # lost sync: corrupt, truncated or inserted bytes
+                # lost sync: corrupt, truncated or inserted bytes. Search again from just after the
+                # start of the last frame taken: if that frame was a truncated one completed by the
+                # next frame's first bytes (it can pass its checksum), the next header lies inside it.
                 self._locked = None
                 self.stats.checksum_errors += 1
-                p += 1
+                p = self._last_start + 1 if self._last_start is not None else p + 1
+                self._last_start = None
                 continue
             # searching
             found = self._find_header(p)
@@ -286,10 +300,17 @@ class GloveDecoder:
             self.stats.resyncs += 1
             self._locked = fr
             self._emit(p, fr, out)
+            self._last_start = p
             p = nxt
-        if p:
-            del buf[:p]
-            self._base += p
+        # keep the last frame taken in the buffer (see the lost-sync branch)
+        cut = min(p, self._last_start) if (self._locked is not None and self._last_start is not None) else p
+        if cut:
+            del buf[:cut]
+            self._base += cut
+            if self._last_start is not None:
+                self._last_start -= cut
+                if self._last_start < 0:
+                    self._last_start = None
         if len(buf) > self._max_buffer:
             # unbounded garbage that keeps looking like a header: drop the oldest bytes
             cut = len(buf) - self._max_buffer
@@ -297,6 +318,7 @@ class GloveDecoder:
             self._base += cut
             self.stats.bytes_discarded += cut
             self._locked = None
+            self._last_start = None
 
 
 def decode_bytes(data: bytes, framing: Framing | None = None) -> tuple[list[RawFrame], DecoderStats]:

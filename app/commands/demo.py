@@ -28,6 +28,7 @@ def main(args: argparse.Namespace) -> int:
     result = run_replay(DEMO_TRACE, cfg, fast=True, progress=sys.stderr.isatty())
     report = result.report
     print("\n".join(summary_lines(report)))
+    print(f"  pattern        up to {result.collector.max_distance_m:.2f} m from the take-off point")
     story = flight_story(report)
     if story:
         print("  story")
@@ -41,18 +42,26 @@ def main(args: argparse.Namespace) -> int:
 
 
 def flight_story(report: dict) -> list[str]:
-    """The flight's milestones in order, from the events."""
-    interesting = {"takeoff_done": "airborne", "land_done": "landed", "command_timeout": "command deadline: hover",
-                   "hand_lost": "hand lost", "hand_back": "hand back", "mode_changed": "mode"}
+    """The flight's milestones in order, from the report's events."""
     lines = []
     for e in report["events"]:
-        t = e["type"]
-        if t == "gesture":
-            lines.append(f"{e['t']:6.2f} s  gesture {e['label']}")
-        elif t in interesting:
-            extra = {k: v for k, v in e.items() if k not in ("t", "type", "source")}
-            lines.append(f"{e['t']:6.2f} s  {interesting[t]}" + (f" {extra}" if extra else ""))
-        elif e.get("source") == "controller":
-            extra = {k: v for k, v in e.items() if k not in ("t", "type", "source")}
-            lines.append(f"{e['t']:6.2f} s  {t}" + (f" {extra}" if extra else ""))
+        t, typ = e["t"], e["type"]
+        if typ == "gesture_accepted":
+            lines.append(f"{t:6.2f} s  gesture {e.get('label')} → {e.get('action')}")
+        elif typ == "takeoff_done":
+            lines.append(f"{t:6.2f} s  airborne at {e.get('altitude_m', 0):.2f} m")
+        elif typ == "speed_level":
+            lines.append(f"{t:6.2f} s  speed level {e.get('level')}")
+        elif typ == "countdown_start":
+            lines.append(f"{t:6.2f} s  countdown {e.get('duration_s')} s before Control mode (hold a neutral palm)")
+        elif typ == "mode_change":
+            lines.append(f"{t:6.2f} s  {e.get('to')} mode")
+        elif typ == "hand_lost":
+            lines.append(f"{t:6.2f} s  hand lost → {e.get('action', 'hover')}")
+        elif typ == "safety_cleared":
+            lines.append(f"{t:6.2f} s  {e.get('event')} cleared")
+        elif typ == "land_done":
+            lines.append(f"{t:6.2f} s  landed")
+        elif typ in ("command_timeout", "failsafe", "controller_error", "source_error", "lagging", "crashed"):
+            lines.append(f"{t:6.2f} s  {typ}")
     return lines

@@ -38,6 +38,7 @@ perception:
   hand_depth_span_m: 0.15  # landmarks farther than this from the palm depth are rejected (background) [m, 0.02..1.0]
   min_palm_depth_points: 2  # valid palm landmarks (of 0,5,9,13,17) needed for a measured hand depth [1..5]
   depth_fallback: invalid  # with a depth camera but no valid depth at the palm: report the depth invalid, or fall back to the hand-size estimate (flagged size_estimate) [one of 'invalid', 'size_estimate']
+  max_image_side_px: 4096  # larger images are shrunk first (landmarks are still reported in original pixels) [px, 256..16384]
   assumed_hfov_deg: 60.0  # horizontal field of view assumed when a frame has no intrinsics [deg, 20.0..170.0]
 
 gestures:
@@ -82,7 +83,7 @@ safety:
   battery_low_pct: 15.0  # telemetry battery below this → battery_low [%, 0.0..100.0]
   max_altitude_m: 10.0  # geofence ceiling (0: off) [m, 0.0..500.0]
   max_distance_m: 30.0  # geofence horizontal radius from the take-off point (0: off) [m, 0.0..5000.0]
-  takeoff_timeout_s: 10.0  # no takeoff_done / flying telemetry within this → land [s, 1.0..60.0]
+  takeoff_timeout_s: 0.0  # no takeoff_done / flying telemetry within this → land; 0: auto, the vehicle link's own take-off time-outs + 5 s (the link reports first) [s, 0.0..600.0]
   allow_stop_motors: false  # required for any table entry set to stop_motors
   emergency_stop_motors: false  # emergency_gesture stops the motors (needs allow_stop_motors) instead of landing
   actions: {}  # overrides of the event → action table, e.g. {loop_lagging: hover}
@@ -91,7 +92,7 @@ safety:
   max_yaw_accel_deg_s2: 240.0  # slew-rate limit of the yaw rate away from zero [deg/s², 1.0..5000.0]
 
 bindings:
-  profile: rgbd  # binding set: rgbd camera vocabulary, glove vocabulary, or `custom` [one of 'rgbd', 'glove', 'custom']
+  profile: auto  # binding set: auto (glove for a glove source, else rgbd), rgbd, glove, or custom [one of 'auto', 'rgbd', 'glove', 'custom']
   custom: []  # the bindings when profile is custom
   extra: []  # bindings added to the chosen profile
   prefix_timeout_s: 2.0  # a started sequence waits at most this long for its next label [s, 0.2..10.0]
@@ -135,11 +136,12 @@ vehicle:
     reconnect_interval_s: 1.0  # while the link is lost, re-send `command` this often [s, 0.1..10.0]
     stall_land_after_s: 5.0  # loop dead (no poll()) this long while flying → the link lands by itself; kept well below the Tello's own 15 s auto-land [s, 0.5..12.0]
     stop_on_hover: true  # send `stop` (besides rc 0 0 0 0) when hover starts while flying
+    climb_to_takeoff_height: true  # after `takeoff` (the Tello stops at about 0.8 m), climb with `up` to vehicle.takeoff_height_m when 20 cm or more short
     battery_low_pct: 20.0  # battery_low event at or below this [%, 0.0..100.0]
   mavlink:
     connection: udpout:127.0.0.1:14550  # pymavlink connection string: udpout:HOST:PORT (we send first), udpin:HOST:PORT (we listen), tcp:HOST:PORT, tcpin:HOST:PORT, serial:DEVICE[:BAUD] or a bare /dev/... path
     baud: 57600  # serial speed when the connection string names none [baud, 1200..3000000]
-    flavour: ardupilot  # autopilot flavour; auto: take it from the vehicle's HEARTBEAT [one of 'ardupilot', 'px4', 'auto']
+    flavour: auto  # autopilot flavour; auto: from the vehicle's HEARTBEAT (autopilot 3 = ArduPilot, 12 = PX4); naming one makes connect() refuse the other [one of 'auto', 'ardupilot', 'px4']
     system_id: 255  # our MAVLink system id (ArduPilot counts GCS heartbeats only from SYSID_MYGCS, 255) [1..255]
     component_id: 190  # our MAVLink component id (190: mission planner / GCS) [1..255]
     target_system: 0  # the vehicle's system id; 0: the first autopilot heard [0..255]
@@ -169,6 +171,24 @@ vehicle:
 glove:
   port: /dev/handpilot-glove  # serial port of the glove (udev gives it this name)
   baud: 460800  # serial baud rate [9600..4000000]
+  framing: auto  # frame format: U (80-byte, 55 AA 55 AA), Z (79-byte, ZZZZZ) or auto (accept both) [one of 'auto', 'U', 'Z']
+  read_timeout_s: 0.05  # serial read timeout (bounds how long the reader thread blocks) [s, 0.001..2.0]
+  reconnect_interval_s: 0.5  # after an unplug, retry opening the port this often [s, 0.05..30.0]
+  max_queue_kb: 256  # received bytes kept for the loop; beyond it the oldest are dropped (counted) [KiB, 4..65536]
+  rate_hz: 200.0  # the glove's sample rate [Hz, 20.0..2000.0]
+  model_dir: ''  # folder with detection.onnx, recognition.onnx, manifest.json; empty: <models>/glove
+  threshold_deg_s: 300.0  # segmentation: Σ|gyro − offset| over 6 IMUs that starts a gesture window [deg/s, 20.0..20000.0]
+  release_deg_s: 150.0  # segmentation: energy must fall below this before the next trigger [deg/s, 0.0..20000.0]
+  min_interval_s: 1.0  # segmentation: minimum time between two gesture onsets [s, 0.0..10.0]
+  window_frames: 200  # classifier window length (must match the trained models) [frames, 20..2000]
+  pre_frames: 10  # window samples kept from before the threshold crossing [frames, 0..500]
+  detection_threshold: 0.5  # detection model: minimum P(gesture) to pass a window to recognition [0.0..1.0]
+  min_confidence: 0.6  # recognition: minimum class probability to emit a gesture [0.0..1.0]
+  combo_timeout_s: 2.0  # HF then a direction within this time forms one combined gesture (HF+LD) [s, 0.2..10.0]
+  calibration_still_s: 1.0  # rest calibration: still time needed at start-up to measure gyro offsets [s, 0.2..30.0]
+  calibration_still_std_deg_s: 3.0  # rest calibration: a block is still when every gyro channel's std is below this [deg/s, 0.1..50.0]
+  gap_reset_s: 0.25  # a gap in the samples longer than this restarts filter and segmenter (not calibration) [s, 0.02..10.0]
+  haptics: true  # send vibration feedback (accepted/rejected/armed/warning) to the glove
 
 recording:
   directory: recordings  # where `handpilot record` writes session logs (relative to the working directory unless absolute)

@@ -49,7 +49,7 @@ class WindowEmaFilter:
             s = sorted(buf)
             median = s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
             mean = sum(buf) / n
-            std = math.sqrt(max(0.0, sum((v - mean) ** 2 for v in buf) / n))
+            std = math.sqrt(max(0.0, sum((v - mean) * (v - mean) for v in buf) / n))  # `*`: inf, never OverflowError
             limit = self._sigma * std
             kept = [v for v in buf if abs(v - median) <= limit] if std > 0 else list(buf)
             value = sum(kept) / len(kept) if kept else median
@@ -134,8 +134,14 @@ class PoseFilter:
                 f.reset()
                 self._last[i] = math.nan
             if math.isfinite(x):
-                self._last[i] = f.update(x, t_s)
-                self._last_t[i] = t_s
+                y = f.update(x, t_s)
+                if math.isfinite(y):
+                    self._last[i] = y
+                    self._last_t[i] = t_s
+                else:  # absurd input overflowed the filter: start again rather than carry NaN
+                    f.reset()
+                    self._last[i] = math.nan
+                    self._last_t[i] = None
             elif last_t is None or t_s - last_t > self._reset_gap_s:
                 self._last[i] = math.nan
             # A NaN sample leaves the channel's last filtered value; it expires with the gap above.

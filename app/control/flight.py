@@ -35,6 +35,12 @@ from app.safety.table import SafetyTable, severity_name
 SOURCE = "controller"
 ZERO = ControlChannels()
 PALM_POINTS = (0, 5, 17)
+# A palm farther than this from the camera is a measurement error (no camera tracks hands at 10 m).
+MAX_PLAUSIBLE_DEPTH_M = 10.0
+DEFAULT_TAKEOFF_TIMEOUT_S = 10.0   # the simulated vehicle climbs 1.2 m in ~2 s
+TAKEOFF_MARGIN_S = 5.0
+# Input stamped later than the tick by more than this is not believed (clocks differ by less).
+FUTURE_TOLERANCE_S = 0.05
 
 
 class HandPilotController:
@@ -48,9 +54,9 @@ class HandPilotController:
         hand_checks = cfg.safety.hand_checks == "on" or (cfg.safety.hand_checks == "auto" and cfg.source.kind != "glove")
         self._checks = SafetyChecks(cfg.safety, hand_checks)
         self._table = SafetyTable(cfg.safety)
-        self._sm = FlightStateMachine(cfg.bindings.resolved(), cfg.bindings, self._limits,
+        self._sm = FlightStateMachine(cfg.bindings.resolved(cfg.source.kind), cfg.bindings, self._limits,
                                       speed_level=c.speed_level, safe_mode=c.safe_mode,
-                                      takeoff_timeout_s=cfg.safety.takeoff_timeout_s)
+                                      takeoff_timeout_s=takeoff_timeout_s(cfg))
         self._filter = PoseFilter(c)
         self._guard = OutputGuard(self._limits, cfg.safety.setpoint_deadline_s, cfg.safety.max_accel_m_s2,
                                   cfg.safety.max_yaw_accel_deg_s2)
@@ -65,6 +71,7 @@ class HandPilotController:
         self._engaged = False
         self._suppressed_since: float | None = None
         self._last_t: float | None = None
+        self._last_input_t: float | None = None
 
     # ------------------------------------------------------------------ public
     @property
@@ -72,25 +79,43 @@ class HandPilotController:
         return self._sm
 
     def step(self, inp: ControllerInput) -> ControllerOutput:
+        events: list[Event] = []
         t = float(inp.t_s)
         if self._last_t is not None and not (t >= self._last_t):
-            # Time must not run backwards; a bad tick time is clamped so timers stay sane.
+            # Time must not run backwards (or be NaN): the tick keeps the last good time so every
+            # timer stays sane, and the log says so.
+            events.append(Event(self._last_t, "bad_tick_time", SOURCE, {"t_s": repr(inp.t_s)}))
             t = self._last_t
+        elif not math.isfinite(t):
+            events.append(Event(0.0, "bad_tick_time", SOURCE, {"t_s": repr(inp.t_s)}))
+            t = 0.0
         self._last_t = t
-        events: list[Event] = []
+        # Input time stamps are trusted only when finite and not from the future: a NaN would
+        # silently disable every "lost for N seconds" timer, and a future one (kept by the loop
+        # after the input dies) would keep the input "fresh" for ever.
+        if _usable_time(inp.last_input_t_s, t):
+            li = min(float(inp.last_input_t_s), t)  # type: ignore[arg-type]
+            if self._last_input_t is None or li > self._last_input_t:
+                self._last_input_t = li
         commands: list[VehicleCommand] = []
         sm = self._sm
 
         # 1. Vehicle and loop events, telemetry.
         for e in inp.events:
+            if not math.isfinite(e.t_s):
+                e = Event(t, e.type, e.source, e.detail)
             self._checks.on_event(e)
             sm.on_vehicle_event(e)
         if inp.telemetry is not None:
-            sm.on_telemetry(inp.telemetry)
+            sm.on_telemetry(inp.telemetry, t)
 
         # 2. Observation.
-        if inp.observation is not None:
-            self._observe(inp.observation.operator, inp.observation.t_s)
+        obs = inp.observation
+        if obs is not None:
+            if _usable_time(obs.t_s, t):
+                self._observe(obs.operator, min(float(obs.t_s), t))
+            else:
+                self._observe(None, t)  # an observation we cannot place in time shows no usable hand
 
         # 3 + 4. Safety, then time-driven transitions, then gestures (gated by the safety action).
         self._evaluate_safety(t, inp, events)
@@ -141,19 +166,24 @@ class HandPilotController:
             self._raw = self._filtered = None
             self._channels = ZERO
             return
-        score = float(hand.score) if math.isfinite(hand.score) else 0.0
+        try:
+            score = float(hand.score)
+        except (TypeError, ValueError):
+            score = 0.0
+        if not math.isfinite(score):
+            score = 0.0
         raw = None
         if hand.landmarks_m is not None:
             try:
                 raw = PoseAngles(*hand_angles(hand.landmarks_m, hand.handedness))
-            except ValueError:
-                raw = None  # wrong shape: treated as a hand without usable landmarks
-        depth_ok = raw is not None and math.isfinite(raw.palm_depth_m) and raw.palm_depth_m > 0 \
+            except (ValueError, TypeError):
+                raw = None  # wrong shape or not numbers: a hand without usable landmarks
+        depth_ok = raw is not None and 0.0 < raw.palm_depth_m <= MAX_PLAUSIBLE_DEPTH_M \
             and hand.depth_source != DepthSource.INVALID
         if depth_ok and hand.depth_valid is not None:
             try:
                 depth_ok = bool(all(hand.depth_valid[i] for i in PALM_POINTS))
-            except (IndexError, TypeError):
+            except (IndexError, TypeError, ValueError):
                 depth_ok = False
         if raw is not None and not depth_ok:
             raw = PoseAngles(raw.roll_deg, raw.pitch_deg, raw.yaw_deg, math.nan)
@@ -173,7 +203,7 @@ class HandPilotController:
         active = self._checks.evaluate(
             t, airborne=sm.flight in (FlightState.FLYING, FlightState.TAKING_OFF, FlightState.LANDING),
             disarmed=sm.flight == FlightState.DISARMED, control_mode=sm.mode == Mode.CONTROL,
-            hand=self._hand, last_input_t_s=inp.last_input_t_s, telemetry=inp.telemetry)
+            hand=self._hand, last_input_t_s=self._last_input_t, telemetry=inp.telemetry)
         for name in sorted(active - self._active):
             events.append(Event(t, name, SOURCE, {"action": severity_name(self._table.action_for(name))}))
         for name in sorted(self._active - active):
@@ -220,6 +250,29 @@ class HandPilotController:
             self._suppressed_since = t
         if self._engaged and self._ccfg.require_neutral and t - self._suppressed_since >= self._ccfg.reengage_after_s:
             self._engaged = False
+
+
+def takeoff_timeout_s(cfg: AppConfig) -> float:
+    """The backstop for a vehicle that never confirms its take-off.
+
+    It must be longer than the link's own take-off time-outs (the link reports takeoff_failed
+    itself, with a reason): the Tello answers `takeoff` only once it has climbed, and a MAVLink
+    take-off first waits for the position estimate (ArduCopter SITL: ~42 s after boot).
+    """
+    if cfg.safety.takeoff_timeout_s > 0:
+        return cfg.safety.takeoff_timeout_s
+    v = cfg.vehicle
+    link_s = {"tello": lambda: v.tello.takeoff_timeout_s,
+              "mavlink": lambda: v.mavlink.ekf_wait_timeout_s + v.mavlink.takeoff_timeout_s}.get(v.kind)
+    try:
+        base = float(link_s()) if link_s is not None else DEFAULT_TAKEOFF_TIMEOUT_S - TAKEOFF_MARGIN_S
+    except AttributeError:  # a link config without these fields: the generous default
+        base = 60.0
+    return max(DEFAULT_TAKEOFF_TIMEOUT_S, base + TAKEOFF_MARGIN_S)
+
+
+def _usable_time(t_in: float | None, now_s: float) -> bool:
+    return t_in is not None and math.isfinite(t_in) and t_in <= now_s + FUTURE_TOLERANCE_S
 
 
 def build_flight_controller(cfg: AppConfig) -> HandPilotController:

@@ -45,9 +45,12 @@ ASL_MAP = {
 }
 # Normalised MediaPipe x is a fraction of the image width, y of its height, z about the width's
 # scale: x and z are multiplied by this width/height ratio to make the units isotropic. asl-ai
-# does not state its camera; 4:3 (640×480, OpenCV's default capture size) is assumed, and the
-# training adds ±10 % anisotropic scaling so the exact ratio does not matter.
-ASL_ASPECT = 4.0 / 3.0
+# does not state its camera. 16:9 (a 1280×720 laptop webcam) is what its statistics say: the
+# median 2D palm width/length ratio |5-17|/|0-9| is 0.59 at 4:3, 0.72 at 16:9, and 0.71 over
+# all shared photos through our own perception (0.84 for the ASL-letter photos); the fingertip
+# depth ratio agrees (0.27 at 4:3, 0.36 at 16:9, photos 0.38). Training adds ±15 % anisotropic
+# scaling on top, so the exact ratio matters less.
+ASL_ASPECT = 16.0 / 9.0
 
 # Photos (SOURCES.md), mapped to labels for evaluation and for the training split.
 DIGITS_MAP = {"1": "ONE", "2": "TWO", "3": "THREE", "4": "FOUR", "5": "FIVE", "6": "THREE", "9": "OK",

@@ -19,6 +19,9 @@ from dataclasses import dataclass
 from app.messages import GestureEvent
 
 NONE = "NONE"
+# Timestamps are sums of float frame periods: compare with a nanosecond of slack so a gap of
+# exactly dropout_s (or a hold of exactly hold_s) counts the way it reads.
+_EPS_S = 1e-9
 
 
 @dataclass
@@ -59,14 +62,14 @@ class Debouncer:
             self.reset()
         self._last_t = t_s
         hold = self._hold
-        if hold is not None and t_s - hold.last_s > self.dropout_s:
+        if hold is not None and t_s - hold.last_s > self.dropout_s + _EPS_S:
             # The break outlasted the tolerance (other labels, or no frames at all): the hold
             # ends; a different gesture that persisted through the break takes over from its
             # own first frame.
             pend = self._pending
             self._hold, self._fired, self._pending = None, False, None
             if (pend is not None and pend.label == label and label != NONE
-                    and t_s - pend.last_s <= self.dropout_s):
+                    and t_s - pend.last_s <= self.dropout_s + _EPS_S):
                 self._hold = pend
                 pend.add(t_s, confidence)
                 hold = pend
@@ -85,11 +88,11 @@ class Debouncer:
         else:
             # Within the tolerance: remember what is seen instead, in case it persists.
             pend = self._pending
-            if pend is None or pend.label != label or t_s - pend.last_s > self.dropout_s:
+            if pend is None or pend.label != label or t_s - pend.last_s > self.dropout_s + _EPS_S:
                 self._pending = pend = _Run(label, t_s, t_s)
             pend.add(t_s, confidence)
         if (hold is not None and label == hold.label and not self._fired
-                and t_s - hold.start_s >= self.hold_s - 1e-9):
+                and t_s - hold.start_s >= self.hold_s - _EPS_S):
             self._fired = True
             return [GestureEvent(t_s=t_s, label=hold.label, confidence=hold.conf_sum / max(hold.frames, 1),
                                  source=self.source)]

@@ -71,6 +71,8 @@ def plot_confusion(confusion: dict[str, dict[str, int]], path, title: str = "") 
     import numpy as np
 
     rows = list(confusion)
+    if not rows:
+        return
     cols = sorted({p for r in confusion.values() for p in r} | set(rows))
     m = np.array([[confusion[r].get(c, 0) for c in cols] for r in rows], dtype=float)
     norm = m / np.maximum(m.sum(axis=1, keepdims=True), 1)

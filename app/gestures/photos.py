@@ -27,16 +27,29 @@ def default_cache_dir() -> Path:
     return models_dir() / ".cache" / "gestures"
 
 
-def _perception_config():
-    from app.config import AppConfig
+def _perception_config(base=None):
+    """The app's perception settings (or `base`), in static-image mode with one hand per photo."""
+    if base is None:
+        from app.config import AppConfig
 
-    cfg = AppConfig()
-    return dataclasses.replace(cfg.perception, static_image_mode=True, max_hands=1)
+        base = AppConfig().perception
+    return dataclasses.replace(base, static_image_mode=True, max_hands=1)
 
 
-def _key(path: Path, pcfg) -> str:
+def _models_identity(pcfg) -> str:
+    """Which perception model files produce the landmarks (a rebuilt model invalidates the cache)."""
+    try:
+        from app.perception.pipeline import model_paths
+
+        return "|".join(f"{p.name}:{p.stat().st_size}:{int(p.stat().st_mtime)}" for p in model_paths(pcfg))
+    except Exception:  # missing models: extraction will fail later with the clear ModelError
+        return "missing"
+
+
+def _key(path: Path, pcfg, models_id: str) -> str:
     st = path.stat()
-    text = f"{path.resolve()}|{st.st_size}|{int(st.st_mtime)}|{pcfg.model}|{pcfg.precision}|{pcfg.palm_min_score}"
+    text = (f"{path.resolve()}|{st.st_size}|{int(st.st_mtime)}|{pcfg.model}|{pcfg.precision}|"
+            f"{pcfg.palm_min_score}|{pcfg.presence_threshold}|{models_id}")
     return hashlib.sha1(text.encode()).hexdigest()
 
 
@@ -71,19 +84,20 @@ class LandmarkCache:
             self.dirty = False
 
 
-def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None,
+def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perception_cfg=None,
             progress: Callable[[str], None] = lambda s: None) -> list[tuple[Photo, np.ndarray | None]]:
     """(photo, (21, 3) landmarks in pixels with relative z, or None when no hand was found)."""
     import cv2
 
     photos = list(photos)
-    pcfg = _perception_config()
+    pcfg = _perception_config(perception_cfg)
     cache = LandmarkCache(cache_dir)
     perception = None
     out: list[tuple[Photo, np.ndarray | None]] = []
     todo = 0
+    models_id = _models_identity(pcfg)
     for i, ph in enumerate(photos):
-        key = _key(ph.path, pcfg)
+        key = _key(ph.path, pcfg, models_id)
         hit = cache.get(key)
         if hit is None:
             if perception is None:
@@ -108,11 +122,11 @@ def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None,
     return out
 
 
-def photo_landmarks(root: Path, *, split: str, cache_dir: Path | None = None,
+def photo_landmarks(root: Path, *, split: str, cache_dir: Path | None = None, perception_cfg=None,
                     progress: Callable[[str], None] = lambda s: None) -> tuple[LandmarkSet, dict]:
     """Training samples from the photos of one split (hands only) and a provenance summary."""
     photos = [p for p in list_photos(root) if p.split == split]
-    res = extract(photos, cache_dir=cache_dir, progress=progress)
+    res = extract(photos, cache_dir=cache_dir, perception_cfg=perception_cfg, progress=progress)
     lms = [lm for _, lm in res if lm is not None]
     kept = [ph for ph, lm in res if lm is not None]
     n = len(kept)
@@ -144,7 +158,7 @@ def classify_landmarks(model_path: Path, items: list[tuple[str, np.ndarray | Non
 
 
 def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = "heldout",
-                    cache_dir: Path | None = None, gcfg=None,
+                    cache_dir: Path | None = None, gcfg=None, perception_cfg=None,
                     progress: Callable[[str], None] = lambda s: None) -> dict:
     """Metrics on the shared photos of `split`, overall ("all") and per photo source."""
     from app.gestures.evaluation import gesture_metrics
@@ -154,7 +168,7 @@ def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = 
     photos = [p for p in list_photos(root) if p.split == split]
     if not photos:
         raise FileNotFoundError(f"no photos found under {root / 'photos'}")
-    res = extract(photos, cache_dir=cache_dir, progress=progress)
+    res = extract(photos, cache_dir=cache_dir, perception_cfg=perception_cfg, progress=progress)
     preds = classify_landmarks(model_path, [(p.label, lm) for p, lm in res], gcfg)
     out: dict = {}
     for src in [None] + sorted({p.source for p in photos}):

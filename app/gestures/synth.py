@@ -29,10 +29,11 @@ def project(points_m: np.ndarray, focal_px: float = _FOCAL_PX) -> np.ndarray:
 
 
 def _random_orientation(rng: np.random.Generator) -> tuple[float, float, float]:
-    while True:
-        roll, pitch = rng.uniform(-45, 45), rng.uniform(-40, 40)
-        if abs(roll) + abs(pitch) < 60:  # beyond, the palm is edge-on and the solver may refuse
-            return roll, pitch, rng.uniform(-60, 60)
+    """Wide ranges on purpose: real photos show hands edge-on (roll near ±90°, e.g. a sideways
+    "one") and tipped towards the camera; the classifier must still know them."""
+    roll = rng.uniform(-85, 85) if rng.random() < 0.4 else rng.uniform(-45, 45)
+    pitch = rng.uniform(-50, 50) * max(0.15, 1.0 - abs(roll) / 90.0)
+    return roll, pitch, rng.uniform(-60, 60)
 
 
 def _none_spec(rng: np.random.Generator) -> tuple[PoseSpec, PoseSpec | None, float]:
@@ -48,15 +49,28 @@ def _none_spec(rng: np.random.Generator) -> tuple[PoseSpec, PoseSpec | None, flo
             fingers = tuple(states[int(rng.integers(len(states)))] for _ in range(4))
             if fingers not in _VOCAB_FINGER_SETS:
                 return PoseSpec(fingers, thumbs[int(rng.integers(len(thumbs)))]), None, 0.0  # type: ignore[arg-type]
-    # A half-formed transition between two different gestures.
+    # A half-formed transition between two gestures whose fingers differ (a pair that differs
+    # only in the thumb would leave one of the two poses intact, which is no NONE).
     names = sorted(VOCAB_POSES)
-    a, b = rng.choice(len(names), size=2, replace=False)
-    fa, fb = VOCAB_POSES[names[a]], VOCAB_POSES[names[b]]
-    return fa[int(rng.integers(len(fa)))], fb[int(rng.integers(len(fb)))], float(rng.uniform(0.35, 0.65))
+    while True:
+        a, b = rng.choice(len(names), size=2, replace=False)
+        fa, fb = VOCAB_POSES[names[a]], VOCAB_POSES[names[b]]
+        sa, sb = fa[int(rng.integers(len(fa)))], fb[int(rng.integers(len(fb)))]
+        if sa.fingers != sb.fingers:
+            return sa, sb, float(rng.uniform(0.35, 0.65))
 
 
 def synth_sample(label: str, rng: np.random.Generator) -> np.ndarray:
     """One projected (21, 3) sample of `label` (a vocabulary name or NONE)."""
+    for _ in range(20):
+        try:
+            return _synth_sample(label, rng)
+        except ValueError:  # an orientation this hand shape cannot reach: draw again
+            continue
+    raise RuntimeError("could not draw a reachable hand orientation")
+
+
+def _synth_sample(label: str, rng: np.random.Generator) -> np.ndarray:
     roll, pitch, yaw = _random_orientation(rng)
     center = (rng.uniform(-0.15, 0.15), rng.uniform(-0.1, 0.1), rng.uniform(0.25, 0.9))
     hand = "Left" if rng.random() < 0.5 else "Right"
@@ -83,6 +97,6 @@ def synth_set(labels: list[str], per_class: int, seed: int) -> LandmarkSet:
             lms.append(synth_sample(label, rng))
             labs.append(label)
     n = len(labs)
-    groups = np.array([f"synth:{i // 50}" for i in range(n)], dtype=object)
+    groups = np.array([f"synth:{i}" for i in range(n)], dtype=object)  # independent draws
     return LandmarkSet(np.array(lms).reshape(n, 21, 3), np.array(labs, dtype=object),
                        np.full(n, "synthetic", dtype=object), groups)

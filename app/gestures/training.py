@@ -54,7 +54,14 @@ class TrainOptions:
     add_dirs: tuple[Path, ...] = ()
     labels: tuple[str, ...] = DEFAULT_LABELS
     cache_dir: Path | None = None
+    perception_models_dir: str = ""  # folder holding mediapipe/*.onnx ("" = the app's default)
     write_card: bool = True
+    # Drop training photos whose label a teacher (trained without photos) confidently contradicts
+    # (another gesture, or NONE when `clean_none`): the Roboflow set has mislabelled frames (closed
+    # hands, pinches, "call me" shapes labelled "five"). Held-out photos are never cleaned.
+    clean_photos: bool = True
+    clean_min_prob: float = 0.9
+    clean_none: bool = True
     extra: dict = field(default_factory=dict)
 
 
@@ -71,9 +78,9 @@ def _hash_frac(key: str) -> float:
 
 
 def _augment(lm: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """A real sample seen through a slightly different camera: anisotropic scale, shear, noise."""
+    """A real sample seen through a slightly different camera: ±15 % anisotropic scale, shear, noise."""
     out = lm - lm[0]
-    scale = rng.uniform(0.9, 1.1, 2)
+    scale = rng.uniform(0.85, 1.15, 2)
     shear = rng.normal(0.0, 0.04)
     xy = out[:, :2] * scale
     xy[:, 0] += shear * xy[:, 1]
@@ -114,7 +121,8 @@ def gather(opts: TrainOptions, progress: Callable[[str], None]) -> tuple[Landmar
         try:
             from app.gestures.photos import photo_landmarks
 
-            s, info = photo_landmarks(root, split="train", cache_dir=opts.cache_dir, progress=progress)
+            s, info = photo_landmarks(root, split="train", cache_dir=opts.cache_dir,
+                                      perception_cfg=_perception_cfg(opts), progress=progress)
             if len(s):
                 parts.append(s)
             provenance["photos-train"] = info
@@ -204,7 +212,6 @@ def expected_calibration_error(p: np.ndarray, y: np.ndarray, bins: int = 15) -> 
 
 
 def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) -> TrainResult:
-    from sklearn.neural_network import MLPClassifier
     from threadpoolctl import threadpool_limits
 
     from app.gestures import onnx_export
@@ -219,31 +226,30 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
     calib_mask = np.array([_hash_frac(f"{opts.seed}:{g}") < opts.calib_frac for g in data.group])
     fit_set, cal_set = data.subset(~calib_mask), data.subset(calib_mask)
     progress(f"{len(fit_set)} fit samples, {len(cal_set)} calibration samples")
-    x_fit, y_fit_s, _ = _featurise(fit_set, opts, rng, augment=True, progress=progress)
+    x_fit, y_fit_s, src_fit = _featurise(fit_set, opts, rng, augment=True, progress=progress)
     x_cal, y_cal_s, src_cal = _featurise(cal_set, opts, rng, augment=False, progress=progress)
     y_fit = np.array([index[v] for v in y_fit_s])
     y_cal = np.array([index[v] for v in y_cal_s])
     mean = x_fit.mean(axis=0)
     std = x_fit.std(axis=0)
     inv_std = np.where(std > 1e-6, 1.0 / np.maximum(std, 1e-6), 0.0).astype(np.float32)
+    if opts.clean_photos:
+        keep_fit, keep_cal, cleaning = _clean_photo_rows(x_fit, y_fit, src_fit, x_cal, y_cal, src_cal, mean,
+                                                         inv_std, labels, opts, progress)
+        x_fit, y_fit, src_fit = x_fit[keep_fit], y_fit[keep_fit], src_fit[keep_fit]
+        x_cal, y_cal, src_cal = x_cal[keep_cal], y_cal[keep_cal], src_cal[keep_cal]
+        provenance["photo_label_cleaning"] = cleaning
     # Shuffle once with the seed (MLPClassifier shuffles per epoch from its own random_state).
     order = rng.permutation(len(y_fit))
     xs = ((x_fit[order] - mean) * inv_std).astype(np.float64)
     ys = y_fit[order]
     progress(f"training MLP {FEATURE_DIM}→{'→'.join(map(str, opts.hidden))}→{len(labels)} on {len(ys)} rows")
+    present = np.unique(ys)
+    if len(present) < len(labels):
+        missing = [labels[i] for i in range(len(labels)) if i not in present]
+        raise ValueError(f"no training samples for {missing}")
     with threadpool_limits(1):
-        clf = MLPClassifier(hidden_layer_sizes=opts.hidden, activation="relu", solver="adam", alpha=opts.alpha,
-                            batch_size=256, learning_rate_init=1e-3, max_iter=opts.max_iter, shuffle=True,
-                            random_state=opts.seed % (2**31), tol=1e-5, n_iter_no_change=opts.max_iter)
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # ConvergenceWarning at max_iter is expected
-            present = np.unique(ys)
-            if len(present) < len(labels):
-                missing = [labels[i] for i in range(len(labels)) if i not in present]
-                raise ValueError(f"no training samples for {missing}")
-            clf.fit(xs, ys)
+        clf = _fit_mlp(xs, ys, opts.hidden, opts.alpha, opts.max_iter, opts.seed)
         xc = ((x_cal - mean) * inv_std).astype(np.float64)
         logits_cal = _logits(clf, xc)
     temperature = fit_temperature(logits_cal, y_cal) if len(y_cal) else 1.0
@@ -253,7 +259,7 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
 
     weights = [w.astype(np.float32) for w in clf.coefs_]
     biases = [b.astype(np.float32) for b in clf.intercepts_]
-    digest = hashlib.sha256(json.dumps({k: str(v) for k, v in asdict(opts).items() if k not in ("out_dir", "cache_dir")},
+    digest = hashlib.sha256(json.dumps({k: str(v) for k, v in asdict(opts).items() if k not in ("out_dir", "cache_dir", "perception_models_dir", "data_root")},
                                        sort_keys=True).encode()).hexdigest()[:16]
     model = onnx_export.build_model(weights, biases, mean, inv_std, temperature, list(labels), FEATURE_VERSION,
                                     {"train_options_sha": digest, "hidden": json.dumps(list(opts.hidden))})
@@ -301,7 +307,7 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
 
             for name, path in (("fp32", model_path), ("int8", int8_path)):
                 res = evaluate_photos(path, root=opts.data_root, split="heldout", cache_dir=opts.cache_dir,
-                                      progress=progress)
+                                      perception_cfg=_perception_cfg(opts), progress=progress)
                 metrics[f"heldout_photos_{name}"] = res
                 if name == "fp32" and opts.write_card:
                     from app.gestures.evaluation import plot_confusion
@@ -325,6 +331,64 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
 
         write_model_card(opts.out_dir / "MODEL_CARD.md", metrics, opts)
     return TrainResult(model_path, int8_path, metrics, labels)
+
+
+def _fit_mlp(x: np.ndarray, y: np.ndarray, hidden: tuple[int, ...], alpha: float, max_iter: int, seed: int):
+    import warnings
+
+    from sklearn.neural_network import MLPClassifier
+
+    clf = MLPClassifier(hidden_layer_sizes=hidden, activation="relu", solver="adam", alpha=alpha,
+                        batch_size=256, learning_rate_init=1e-3, max_iter=max_iter, shuffle=True,
+                        random_state=seed % (2**31), tol=1e-5, n_iter_no_change=max_iter)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # ConvergenceWarning at max_iter is expected
+        clf.fit(x, y)
+    return clf
+
+
+def _clean_photo_rows(x_fit, y_fit, src_fit, x_cal, y_cal, src_cal, mean, inv_std, labels, opts, progress):
+    from threadpoolctl import threadpool_limits
+
+    is_photo_fit = np.array([str(s).startswith("photos:") for s in src_fit])
+    is_photo_cal = np.array([str(s).startswith("photos:") for s in src_cal])
+    if not is_photo_fit.any():
+        return np.ones(len(y_fit), bool), np.ones(len(y_cal), bool), {}
+    other = ~is_photo_fit
+    with threadpool_limits(1):
+        teacher = _fit_mlp(((x_fit[other] - mean) * inv_std).astype(np.float64), y_fit[other], opts.hidden,
+                           opts.alpha, max(10, opts.max_iter // 3), opts.seed + 1)
+    none_idx = labels.index(NONE) if NONE in labels else -1
+
+    def contradicted(x, y):
+        p = _softmax(_logits(teacher, ((x - mean) * inv_std).astype(np.float64)))
+        top = p.argmax(axis=1)
+        other_label = (top != y) if opts.clean_none else ((top != y) & (top != none_idx))
+        return other_label & (p.max(axis=1) >= opts.clean_min_prob)
+
+    drop_fit = np.zeros(len(y_fit), bool)
+    drop_cal = np.zeros(len(y_cal), bool)
+    drop_fit[is_photo_fit] = contradicted(x_fit[is_photo_fit], y_fit[is_photo_fit])
+    if is_photo_cal.any():
+        drop_cal[is_photo_cal] = contradicted(x_cal[is_photo_cal], y_cal[is_photo_cal])
+    summary = {}
+    for src in sorted({str(s) for s in src_fit[is_photo_fit]}):
+        m = src_fit == src
+        summary[src] = {"rows": int(m.sum()), "dropped": int((drop_fit & m).sum()),
+                        "dropped_by_label": {labels[k]: int((drop_fit & m & (y_fit == k)).sum())
+                                             for k in range(len(labels)) if (drop_fit & m & (y_fit == k)).any()}}
+    progress(f"photo label cleaning: dropped {int(drop_fit.sum())} of {int(is_photo_fit.sum())} photo rows "
+             f"(and {int(drop_cal.sum())} calibration rows) that a teacher confidently labels otherwise")
+    return ~drop_fit, ~drop_cal, summary
+
+
+def _perception_cfg(opts: TrainOptions):
+    import dataclasses
+
+    from app.config import AppConfig
+
+    base = AppConfig().perception
+    return dataclasses.replace(base, models_dir=opts.perception_models_dir) if opts.perception_models_dir else base
 
 
 def _decide_no_gate(rule, probs: np.ndarray, labels: tuple[str, ...]) -> str:

@@ -124,3 +124,43 @@ def measure_ranges(fp32_bytes: bytes, crops: list[np.ndarray], method: str = "Mi
     if not ranges:
         raise ModelError("calibration produced no ranges")
     return ranges
+
+
+def calibrate_models(models_root: Path, data_root: Path, *, wheel: Path | None = None, offline: bool = False,
+                     limit: int | None = None, progress=lambda s: None) -> list[Path]:
+    """Regenerate models/calibration/<model>.json for both landmark models from the photos."""
+    from app.modelbuild import build as b
+    from app.modelbuild import source
+    from app.modelbuild.quantize import DEFAULT_SETTINGS, Calibration, sha256_bytes
+
+    split = data_root.joinpath(*YOLO_SET, "train")
+    if not (split / "labels").is_dir():
+        raise ModelError(f"calibration needs the hand photos at {split} (set HANDPILOT_DATA)")
+    if wheel is None:
+        wheel = source.fetch_wheel(source.cache_dir(models_root), offline=offline, progress=progress)
+    tflites = source.read_models(wheel)
+    crops = list(iter_crops(split, limit))
+    if len(crops) < 50:
+        raise ModelError(f"only {len(crops)} hand crops found in {split}; need at least 50")
+    n_images = len({p for p, _ in yolo_boxes(split)})
+    written = []
+    for key in ("hand_landmark_lite", "hand_landmark_full"):
+        progress(f"calibrating {key} on {len(crops)} crops")
+        fp32 = b.convert_fp32(key, tflites[key])
+        ranges = measure_ranges(fp32, crops, DEFAULT_SETTINGS.calibrate_method)
+        calib = Calibration(model=key, fp32_sha256=sha256_bytes(fp32), method=DEFAULT_SETTINGS.calibrate_method,
+                            ranges=ranges, source={
+                                "dataset": "photos/hand-gesture-yolov8, train split (dwivedi1997/Hand-Gesture-YOLOv8 "
+                                           "@ fd63231, Roboflow export, CC BY 4.0)",
+                                "images": n_images, "crops": len(crops),
+                                "crop": (f"square crop centred on each YOLO hand box, side = scale x the box's long "
+                                         f"side, scale from {list(CROP_SCALES)}, rotation from "
+                                         f"{list(CROP_ROTATIONS_DEG)} deg (numpy default_rng({SEED})), zero fill, "
+                                         f"{CROP_SIZE_PX}x{CROP_SIZE_PX}, RGB float32 0..1"),
+                                "tool": "onnxruntime.quantization create_calibrator (MinMax)"})
+        path = models_root / b.CALIBRATION_DIR / f"{key}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(calib.to_json())
+        progress(f"wrote {path} ({len(ranges)} tensor ranges)")
+        written.append(path)
+    return written

@@ -39,7 +39,10 @@ class ConvertOptions:
     input_name: str = "input"
     # TFLite output tensor name -> ONNX output name (fixed names the runtime codes against).
     output_names: tuple[tuple[str, str], ...] = ()
-    prelu_rewrite: bool = False  # PRelu(x, s) -> Relu(x) + s * Min(x, 0): bit-identical, faster in ORT
+    # How PRELU is emitted (see _prelu): "prelu" (plain ONNX PRelu), "relu_min"
+    # (Relu(x) + s*Min(x, 0), bit-identical), "dwconv" (the same sum built from 1×1 depthwise
+    # convolutions, which onnxruntime keeps in its blocked NCHWc layout: fastest).
+    prelu_mode: str = "prelu"
     doc: str = ""
     metadata: tuple[tuple[str, str], ...] = ()
 
@@ -291,18 +294,37 @@ def _prelu(g: _Graph, op: Operator) -> None:
     if x in g.nchw:
         s = _nhwc_broadcast_to_nchw(s)[0]  # [1,1,C] -> [C,1,1]: broadcasts against [N,C,H,W]
         g.nchw.add(out)
-    slope = g.initializer(f"t{s_t}_slope", s)
-    if g.opts.prelu_rewrite:
-        # Relu(x) + s*Min(x, 0) equals PRelu bit for bit (one addend is always exactly 0) and
-        # runs faster in onnxruntime, which has no fused PRelu kernel for NCHW conv outputs.
+    mode = g.opts.prelu_mode
+    if mode == "prelu":
+        g.node("PRelu", [g.value(x), g.initializer(f"t{s_t}_slope", s)], [g.name(out)])
+    elif mode == "relu_min":
+        # Relu(x) + s*Min(x, 0) equals PRelu bit for bit (one addend is always exactly 0);
+        # onnxruntime runs it faster than its PRelu kernel.
         zero = g.initializer("zero_f32", np.array(0.0, np.float32))
         pos, neg, scaled = f"t{out}_pos", f"t{out}_neg", f"t{out}_negs"
         g.node("Relu", [g.value(x)], [pos])
         g.node("Min", [g.value(x), zero], [neg])
-        g.node("Mul", [neg, slope], [scaled])
+        g.node("Mul", [neg, g.initializer(f"t{s_t}_slope", s)], [scaled])
+        g.node("Add", [pos, scaled], [g.name(out)])
+    elif mode == "dwconv":
+        # Relu(x) + (-s)*Relu(-x), with the two scalings as 1×1 depthwise convolutions.
+        # onnxruntime's CPU provider keeps Conv/Relu/Add in its blocked NCHWc layout, whereas
+        # Min and broadcast Mul force a layout reorder around every activation. The product
+        # and sum are the same; onnxruntime fuses the Add into the last Conv (one rounding
+        # instead of two), so results differ from PRelu by float rounding only (~1e-5 relative).
+        if x not in g.nchw or s.ndim != 3 or s.shape[1:] != (1, 1):
+            raise ModelError(f"operator {op.index} PRELU: dwconv form needs a per-channel slope on a 4-D input")
+        c = s.shape[0]
+        neg_one = g.initializer(f"neg_one_dw_{c}", -np.ones((c, 1, 1, 1), np.float32))
+        neg_slope = g.initializer(f"t{s_t}_neg_slope_dw", (-s).reshape(c, 1, 1, 1))
+        pos, negx, relu_negx, scaled = f"t{out}_pos", f"t{out}_negx", f"t{out}_relu_negx", f"t{out}_negs"
+        g.node("Relu", [g.value(x)], [pos])
+        g.node("Conv", [g.value(x), neg_one], [negx], kernel_shape=[1, 1], group=c)
+        g.node("Relu", [negx], [relu_negx])
+        g.node("Conv", [relu_negx, neg_slope], [scaled], kernel_shape=[1, 1], group=c)
         g.node("Add", [pos, scaled], [g.name(out)])
     else:
-        g.node("PRelu", [g.value(x), slope], [g.name(out)])
+        raise ModelError(f"unknown prelu_mode {mode!r}")
 
 
 def _resize_bilinear(g: _Graph, op: Operator) -> None:

@@ -137,24 +137,28 @@ def crop_maps(matrix: np.ndarray, out_w: int, out_h: int) -> tuple[np.ndarray, n
     ok, inv = cv2.invert(proj)
     if not ok or not np.isfinite(inv).all():
         inv = m3
-    xs = np.arange(out_w, dtype=np.float64)
-    ys = np.arange(out_h, dtype=np.float64)[:, None]
+    grid = _pixel_grid(out_w, out_h)
     if inv[2, 0] == 0.0 and inv[2, 1] == 0.0 and inv[2, 2] != 0.0:  # affine (always, for rectangles)
-        k = 1.0 / inv[2, 2]
-        map_x = (inv[0, 0] * k) * xs + ((inv[0, 1] * k) * ys + inv[0, 2] * k)
-        map_y = (inv[1, 0] * k) * xs + ((inv[1, 1] * k) * ys + inv[1, 2] * k)
+        maps = cv2.transform(grid, (inv[:2] / inv[2, 2]).astype(np.float32))
     else:
-        w = inv[2, 0] * xs + inv[2, 1] * ys + inv[2, 2]
-        w = np.where(w != 0, 1.0 / np.where(w != 0, w, 1.0), 0.0)
-        map_x = (inv[0, 0] * xs + inv[0, 1] * ys + inv[0, 2]) * w
-        map_y = (inv[1, 0] * xs + inv[1, 1] * ys + inv[1, 2]) * w
-    # Coordinates are computed in double and rounded to 1/32 px by convertMaps (cvRound, as the
-    # 4.x warp does); the float32 hand-over flips about 0.1 % of samples by 1/32 px, which moves
-    # landmarks by well under 0.01 px and is 3x cheaper than rounding in numpy.
-    lim = 30000.0  # remap's int16 tables; points that far out are border pixels anyway
-    map_x = np.clip(map_x, -lim, lim).astype(np.float32)
-    map_y = np.clip(map_y, -lim, lim).astype(np.float32)
-    return cv2.convertMaps(map_x, map_y, cv2.CV_16SC2)
+        maps = cv2.perspectiveTransform(grid, inv.astype(np.float64))
+    # Source positions (float32) are rounded to 1/32 px by convertMaps (cvRound, as the 4.x warp
+    # does). Computing them in float32 flips ~0.05 % of samples by 1/32 px against a double-precision
+    # computation, which moves landmarks by far less than 0.01 px, and is 4x cheaper than numpy.
+    np.clip(maps, -30000.0, 30000.0, out=maps)  # int16 tables; that far out is border anyway
+    return cv2.convertMaps(maps, None, cv2.CV_16SC2)
+
+
+_GRIDS: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _pixel_grid(out_w: int, out_h: int) -> np.ndarray:
+    g = _GRIDS.get((out_w, out_h))
+    if g is None:
+        ys, xs = np.mgrid[0:out_h, 0:out_w]
+        g = _GRIDS[(out_w, out_h)] = np.dstack([xs, ys]).astype(np.float32)
+        g.setflags(write=False)
+    return g
 
 
 def remap_crop(image: np.ndarray, maps: tuple[np.ndarray, np.ndarray], *, replicate: bool) -> np.ndarray:

@@ -65,29 +65,46 @@ def deproject(px: np.ndarray, z_m: np.ndarray, intr: Intrinsics) -> np.ndarray:
     return np.stack([x, y, z_m], axis=1)
 
 
+def _row_nanmedian(a: np.ndarray) -> np.ndarray:
+    """Median of each row ignoring NaN (rows need >= 1 finite value); numpy's nanmedian is slow on small rows."""
+    srt = np.sort(a, axis=1)  # NaN sorts last
+    k = np.isfinite(a).sum(axis=1)
+    lo = np.take_along_axis(srt, ((k - 1) // 2)[:, None], axis=1)[:, 0]
+    hi = np.take_along_axis(srt, (k // 2)[:, None], axis=1)[:, 0]
+    return (lo + hi) / 2
+
+
 def sample_depth(depth_m: np.ndarray, points_px: np.ndarray, p: DepthParams) -> tuple[np.ndarray, np.ndarray]:
-    """Robust per-point depth: (depths (N,), valid (N,)). Invalid depths are NaN."""
+    """Robust per-point depth: (depths (N,), valid (N,)). Invalid depths are NaN.
+
+    Vectorised over points: all windows are gathered at once (window pixels outside the image
+    count as missing), so a hand costs one gather and two nanmedians, not 21 Python loops.
+    """
     h, w = depth_m.shape[:2]
     r = p.window_radius_px
-    n = len(points_px)
+    pts = np.asarray(points_px, dtype=np.float64)[:, :2]
+    n = len(pts)
+    finite = np.isfinite(pts).all(axis=1)
+    centre = np.where(finite[:, None], np.round(pts), -1e9).astype(np.int64)
+    inside = finite & (centre[:, 0] >= 0) & (centre[:, 1] >= 0) & (centre[:, 0] < w) & (centre[:, 1] < h)
+    offs = np.arange(-r, r + 1)
+    xs = centre[:, 0, None, None] + offs[None, None, :]       # (N, 1, k)
+    ys = centre[:, 1, None, None] + offs[None, :, None]       # (N, k, 1)
+    in_img = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h) & inside[:, None, None]
+    win = depth_m[np.clip(ys, 0, h - 1), np.clip(xs, 0, w - 1)].astype(np.float64).reshape(n, -1)
+    ok = in_img.reshape(n, -1) & np.isfinite(win) & (win >= p.min_depth_m) & (win <= p.max_depth_m)
+    win = np.where(ok, win, np.nan)
+    enough = ok.sum(axis=1) >= p.min_valid_px
     out = np.full(n, np.nan)
-    valid = np.zeros(n, dtype=bool)
-    for i, (u, v) in enumerate(points_px[:, :2]):
-        if not (math.isfinite(u) and math.isfinite(v)):
-            continue
-        ui, vi = int(round(u)), int(round(v))
-        if ui < 0 or vi < 0 or ui >= w or vi >= h:
-            continue
-        win = depth_m[max(vi - r, 0):vi + r + 1, max(ui - r, 0):ui + r + 1].astype(np.float64).ravel()
-        win = win[np.isfinite(win) & (win >= p.min_depth_m) & (win <= p.max_depth_m)]
-        if win.size < p.min_valid_px:
-            continue
-        med = np.median(win)
-        win = win[np.abs(win - med) <= p.window_outlier_m]
-        if win.size < p.min_valid_px:
-            continue
-        out[i] = np.median(win)
-        valid[i] = True
+    if enough.any():
+        with np.errstate(invalid="ignore"):
+            sel = win[enough]
+            med = _row_nanmedian(sel)
+            keep = np.abs(sel - med[:, None]) <= p.window_outlier_m  # NaN compares False
+            refined = np.where(keep, sel, np.nan)
+            good = keep.sum(axis=1) >= p.min_valid_px
+            out[np.flatnonzero(enough)[good]] = _row_nanmedian(refined[good])
+    valid = np.isfinite(out)
     return out, valid
 
 

@@ -3,7 +3,7 @@
 Returns None (→ "no hands") for what cannot be a picture: None, empty, 1-D, more than 4
 channels, NaN-only floats, sides below MIN_SIDE_PX. Greyscale and BGRA are converted; float
 images are taken as 0..1 when their maximum is <= 1, else as 0..255; 16-bit as 0..65535.
-Images whose long side exceeds MAX_SIDE_PX are shrunk (INTER_AREA) and the scale is returned so
+Images whose long side exceeds `max_side_px` are shrunk (INTER_AREA) and the scale is returned so
 landmarks can be mapped back: OpenCV's warps refuse sides beyond 32767 px, and shrinking first
 also bounds the cost of a pathological frame.
 """
@@ -18,10 +18,10 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 MIN_SIDE_PX = 8
-MAX_SIDE_PX = 8192
+MAX_SIDE_PX = 4096  # default of perception.max_image_side_px
 
 
-def prepare_image(img) -> tuple[np.ndarray, float] | None:
+def prepare_image(img, max_side_px: int = MAX_SIDE_PX) -> tuple[np.ndarray, float] | None:
     """(bgr uint8 image, scale from the original to the returned image) or None."""
     if img is None or not isinstance(img, np.ndarray) or img.size == 0:
         return None
@@ -52,7 +52,7 @@ def prepare_image(img) -> tuple[np.ndarray, float] | None:
     elif img.shape[2] == 4:
         img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
     scale = 1.0
-    if max(h, w) > MAX_SIDE_PX:
-        scale = MAX_SIDE_PX / max(h, w)
+    if max(h, w) > max_side_px:
+        scale = max_side_px / max(h, w)
         img = cv2.resize(img, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(img), scale

@@ -60,9 +60,8 @@ class LandmarkModel:
         m = crop_matrix(cx, cy, new_w, new_h, rot, LANDMARK_INPUT_PX, LANDMARK_INPUT_PX)
         # MediaPipe's landmark crop replicates the border (the palm crop pads with zeros).
         crop = warp_crop(image_bgr, m, LANDMARK_INPUT_PX, LANDMARK_INPUT_PX, replicate=True)
-        tensor = cv2.cvtColor(crop, cv2.COLOR_BGR2RGB).astype(np.float32)
-        tensor *= np.float32(1.0 / 255.0)
-        tensor = tensor[None]
+        # RGB 0..1 in one pass (MediaPipe: convertTo(CV_32F, 1/255) after the warp)
+        tensor = np.multiply(cv2.cvtColor(crop, cv2.COLOR_BGR2RGB)[None], np.float32(1.0 / 255.0), dtype=np.float32)
         if self.input.nchw:
             tensor = np.ascontiguousarray(tensor.transpose(0, 3, 1, 2))
         return CropInput(tensor, rect, pads)

@@ -1,13 +1,20 @@
-"""MediaPipe 0.10.21's own timing on given frames — run by `handpilot bench perception` as a
-subprocess under a Python that has mediapipe installed (a development-only reference; HandPilot
-never imports mediapipe). Standalone on purpose: it imports nothing from `app`.
+"""MediaPipe 0.10.21's own timing on given frames, for `handpilot bench perception`.
 
-    python mediapipe_bench.py FRAMES.npz OUT.json REPEATS
+Run as a subprocess under a Python that has mediapipe installed (a development-only reference;
+HandPilot never imports mediapipe). Standalone on purpose: it imports nothing from `app`.
 
-FRAMES.npz holds `frames` (N, H, W, 3) BGR uint8. For model_complexity 0 and 1 it times
-`Hands.process` per frame in static image mode (palm detection every frame), and in tracking
-mode (static_image_mode=False, max_num_hands=1) on each frame repeated, after one warm-up call
-per frame so the timed calls are tracking calls. Times are milliseconds.
+    python mediapipe_bench.py FRAMES.npz
+
+FRAMES.npz holds `frames` (N, H, W, 3) BGR uint8. The helper then serves requests, one JSON
+line on stdin → one JSON line on stdout, so the benchmark can interleave MediaPipe's runs with
+its own (a fair comparison on a host whose load changes):
+
+    {"mode": "static", "complexity": 0|1, "repeats": R}
+        Hands(static_image_mode=True) on every frame, R passes → {"ms": [...]}
+    {"mode": "tracking", "complexity": 0|1, "repeats": R}
+        per frame: Hands(static_image_mode=False, max_num_hands=1), two warm-up calls, then R timed
+        calls on the same frame (palm detection skipped while the hand is tracked) → {"ms": [...], "found": n}
+    {"mode": "quit"}
 """
 
 from __future__ import annotations
@@ -22,41 +29,40 @@ def main() -> int:
     import cv2
     import mediapipe as mp
 
-    frames_path, out_path, repeats = sys.argv[1], sys.argv[2], int(sys.argv[3])
-    frames = np.load(frames_path)["frames"]
+    frames = np.load(sys.argv[1])["frames"]
     rgb = [cv2.cvtColor(f, cv2.COLOR_BGR2RGB) for f in frames]
-    out = {"mediapipe_version": mp.__version__}
-    for complexity, name in ((0, "lite"), (1, "full")):
-        res = {}
-        with mp.solutions.hands.Hands(static_image_mode=True, max_num_hands=1, model_complexity=complexity,
-                                      min_detection_confidence=0.5) as hands:
-            for img in rgb[:2]:
-                hands.process(img)
-            times = []
-            for _ in range(repeats):
+    static = {c: mp.solutions.hands.Hands(static_image_mode=True, max_num_hands=1, model_complexity=c,
+                                          min_detection_confidence=0.5) for c in (0, 1)}
+    for c in (0, 1):
+        static[c].process(rgb[0])
+    print(json.dumps({"ready": True, "version": mp.__version__}), flush=True)
+    for line in sys.stdin:
+        req = json.loads(line)
+        if req.get("mode") == "quit":
+            break
+        c, reps = int(req["complexity"]), int(req["repeats"])
+        times, found = [], 0
+        if req["mode"] == "static":
+            for _ in range(reps):
                 for img in rgb:
                     t0 = time.perf_counter()
-                    hands.process(img)
-                    times.append((time.perf_counter() - t0) * 1e3)
-            res["static_ms"] = times
-        times = []
-        found = 0
-        for img in rgb:
-            with mp.solutions.hands.Hands(static_image_mode=False, max_num_hands=1, model_complexity=complexity,
-                                          min_detection_confidence=0.5, min_tracking_confidence=0.5) as hands:
-                hands.process(img)
-                hands.process(img)
-                for _ in range(repeats):
-                    t0 = time.perf_counter()
-                    r = hands.process(img)
+                    r = static[c].process(img)
                     times.append((time.perf_counter() - t0) * 1e3)
                     found += bool(r.multi_hand_landmarks)
-        res["tracking_ms"] = times
-        res["tracking_hand_found"] = found
-        out[name] = res
-        print(f"mediapipe {name}: done", file=sys.stderr)
-    with open(out_path, "w") as f:
-        json.dump(out, f)
+        else:
+            for img in rgb:
+                with mp.solutions.hands.Hands(static_image_mode=False, max_num_hands=1, model_complexity=c,
+                                              min_detection_confidence=0.5, min_tracking_confidence=0.5) as h:
+                    h.process(img)
+                    h.process(img)
+                    for _ in range(reps):
+                        t0 = time.perf_counter()
+                        r = h.process(img)
+                        times.append((time.perf_counter() - t0) * 1e3)
+                        found += bool(r.multi_hand_landmarks)
+        print(json.dumps({"ms": times, "found": found}), flush=True)
+    for h in static.values():
+        h.close()
     return 0
 
 

@@ -125,9 +125,8 @@ class PalmDetector:
             self._maps_key = (w, h)
         lb = self._letterbox
         crop = remap_crop(image_bgr, self._maps, replicate=False)
-        tensor = cv2.cvtColor(crop, cv2.COLOR_BGR2RGB).astype(np.float32)
-        tensor *= np.float32(1.0 / 255.0)
-        tensor = tensor[None]
+        # RGB 0..1 in one pass (MediaPipe: convertTo(CV_32F, 1/255) after the warp)
+        tensor = np.multiply(cv2.cvtColor(crop, cv2.COLOR_BGR2RGB)[None], np.float32(1.0 / 255.0), dtype=np.float32)
         if self.input.nchw:
             tensor = np.ascontiguousarray(tensor.transpose(0, 3, 1, 2))
         return tensor, lb

@@ -105,7 +105,7 @@ class OnnxPerception:
     def process(self, frame: Frame) -> HandsObservation:
         self.times = StageTimes()
         t = self._tick()
-        prepared = prepare_image(frame.color_bgr)
+        prepared = prepare_image(frame.color_bgr, self.cfg.max_image_side_px)
         if prepared is None:
             self.tracker.reset()
             return HandsObservation(frame.t_s, frame.index, (), frame.intrinsics, None)

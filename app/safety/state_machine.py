@@ -36,6 +36,7 @@ from app.control.mapping import MAX_LEVEL, MIN_LEVEL, SpeedLimits
 from app.messages import CommandKind, Event, Severity, Telemetry, VehicleState
 
 SOURCE = "state_machine"
+TELEMETRY_LANDED_S = 0.5  # "landed" telemetry must persist this long to override `flying`
 
 
 class FlightState(str, enum.Enum):
@@ -100,6 +101,7 @@ class FlightStateMachine:
         self.takeoff_timed_out = False   # set once per take-off; the controller latches the event
         self.emergency_requested = False  # an emergency binding fired this tick
         self._stopped = False             # EMERGENCY already sent for this flight
+        self._landed_seen_s: float | None = None
         self._cmds: list[CommandKind] = []
         self._events: list[Event] = []
 
@@ -151,7 +153,8 @@ class FlightStateMachine:
         t, f = e.t_s, self.flight
         typ = e.type
         if typ == "command_failed":
-            kind = str(e.detail.get("kind", ""))
+            detail = e.detail if isinstance(e.detail, dict) else {}
+            kind = str(detail.get("command", detail.get("kind", "")))
             typ = {"takeoff": "takeoff_failed", "land": "land_failed", "arm": "arm_failed"}.get(kind, "")
         if typ == "takeoff_done" and f == FlightState.TAKING_OFF:
             self._set_flight(t, FlightState.FLYING, "takeoff_done")
@@ -171,14 +174,27 @@ class FlightStateMachine:
         elif typ == "emergency_stop" and f != FlightState.DISARMED:
             self._set_flight(t, FlightState.DISARMED, "emergency_stop")
 
-    def on_telemetry(self, tel: Telemetry) -> None:
-        """Follow what the vehicle reports where it disagrees (its own failsafe landed it, ...)."""
+    def on_telemetry(self, tel: Telemetry, now_s: float | None = None) -> None:
+        """Follow what the vehicle reports where it disagrees (its own failsafe landed it, ...).
+
+        Only telemetry from a live link, newer than our last state change, counts; "landed" must
+        persist for TELEMETRY_LANDED_S so a link whose state lags its events cannot bounce us out
+        of `flying` right after takeoff_done. (Armed → disarmed follows the "disarmed" event only:
+        links without an arm state, like the Tello, report "landed" while armed.)
+        """
         if not tel.link_ok or tel.t_s < self.state_since_s:
             return
-        t, f, s = tel.t_s, self.flight, tel.state
+        f, s = self.flight, tel.state
+        t = tel.t_s if now_s is None else max(now_s, tel.t_s)  # the tick's time: a report may repeat
+        if s == VehicleState.LANDED and f in (FlightState.FLYING, FlightState.LANDING):
+            if self._landed_seen_s is None:
+                self._landed_seen_s = t
+        else:
+            self._landed_seen_s = None
         if s == VehicleState.FLYING and f in (FlightState.DISARMED, FlightState.ARMED, FlightState.TAKING_OFF):
             self._set_flight(t, FlightState.FLYING, "telemetry_flying")
-        elif s == VehicleState.LANDED and f in (FlightState.FLYING, FlightState.LANDING, FlightState.ARMED):
+        elif self._landed_seen_s is not None and t - self._landed_seen_s >= TELEMETRY_LANDED_S:
+            self._landed_seen_s = None
             self._set_flight(t, FlightState.DISARMED, "telemetry_landed")
         elif s == VehicleState.EMERGENCY and f != FlightState.DISARMED:
             self._set_flight(t, FlightState.DISARMED, "telemetry_emergency")
@@ -203,8 +219,8 @@ class FlightStateMachine:
             self._end_move(t_s, "done")
         if self.flight == FlightState.TAKING_OFF and not self.takeoff_timed_out \
                 and t_s - self.state_since_s >= self._takeoff_timeout_s:
+            # The controller latches the safety event "takeoff_timeout" (→ land) and logs it.
             self.takeoff_timed_out = True
-            self._emit(t_s, "takeoff_timeout", after_s=round(t_s - self.state_since_s, 3))
 
     def countdown_left_s(self, t_s: float) -> float | None:
         return None if self.countdown_end_s is None else max(0.0, self.countdown_end_s - t_s)

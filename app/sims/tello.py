@@ -10,6 +10,8 @@ Tello (docs/tello.md lists what is and is not simulated):
 - `takeoff` spins the motors up, climbs (QuadcopterModel) and answers `ok` only once it hovers at
   the take-off height, seconds later; it answers `error` with the battery below
   `min_takeoff_battery_pct` or when not on the ground; `land` answers `ok` on touch-down;
+- `up x` / `down x` (20..500 cm) move vertically at the `speed` setting and answer on arrival
+  (rc, `stop`, `land` cancel them with `error`);
 - `rc a b c d` is latched, as on the real drone: it keeps flying the last rc until another
   arrives (which is why the link must stream rc and fall back to hover itself);
 - 15 s without any command while flying → it lands by itself;
@@ -152,6 +154,7 @@ class TelloSimulator:
         self._last_command_s: float | None = None
         self._pending_takeoff: tuple[tuple[str, int], float] | None = None  # (sender, spin-up start)
         self._pending_land: tuple[str, int] | None = None
+        self._pending_move: tuple[tuple[str, int], float] | None = None  # (sender, target altitude m)
         self._auto_landed = False
         self._malformed = 0
         self._state_lines = 0
@@ -348,6 +351,7 @@ class TelloSimulator:
             if rc is None:
                 self._malformed_packet("bad rc arguments", data, sender)
                 return None  # rc is never answered
+            self._cancel_move()
             self._rc = rc
             self._last_command_s = now
             self._apply_rc()
@@ -357,6 +361,7 @@ class TelloSimulator:
             self._rc = (0, 0, 0, 0)
             self._pending_takeoff = None
             self._pending_land = None
+            self._pending_move = None
             self._last_command_s = now
             log.warning("tello sim: EMERGENCY: motors stopped")
             return None
@@ -382,6 +387,7 @@ class TelloSimulator:
             self._pending_takeoff = (sender, now)
             return ""  # answered when airborne
         if verb == "land" and not args:
+            self._cancel_move()
             if self._pending_takeoff is not None and m.state is VehicleState.ARMED:  # still spinning up
                 to, _ = self._pending_takeoff
                 self._pending_takeoff = None
@@ -398,9 +404,21 @@ class TelloSimulator:
                 return ""  # answered on touch-down
             return "error"
         if verb == "stop" and not args:
+            self._cancel_move()
             self._rc = (0, 0, 0, 0)
             m.hover()
             return "ok"
+        if verb in ("up", "down") and len(args) == 1:
+            try:
+                cm = int(args[0])
+            except ValueError:
+                return "error"
+            if not 20 <= cm <= 500 or m.state is not VehicleState.FLYING or self._pending_move is not None:
+                return "error"
+            target = m.altitude_m + (cm if verb == "up" else -cm) / 100.0
+            self._rc = (0, 0, 0, 0)
+            self._pending_move = (sender, max(0.1, min(s.vehicle.max_altitude_m, target)))
+            return ""  # answered when there
         if verb == "keepalive" and not args:
             return "ok"
         if verb == "speed" and len(args) == 1:
@@ -446,6 +464,27 @@ class TelloSimulator:
             except OSError:
                 pass
 
+    def _cancel_move(self) -> None:
+        if self._pending_move is not None:
+            self._reply_later(self._pending_move[0], "error")
+            self._pending_move = None
+            self.model.hover()
+
+    def _fly_move(self) -> None:
+        """Vertical move (`up`/`down`) at the `speed` setting, answered `ok` on arrival."""
+        assert self._pending_move is not None
+        m = self.model
+        to, target = self._pending_move
+        dz = target - m.altitude_m
+        if abs(dz) < 0.02 and abs(m.velocity_m_s[2]) < 0.1:
+            self._pending_move = None
+            m.hover()
+            self._last_command_s = self.clock.now_s()  # like take-off: the idle count starts when done
+            self._reply_later(to, "ok")
+            return
+        v_max = min(self._speed_cm_s / 100.0, self.settings.vehicle.max_climb_m_s)
+        m.set_velocity_body(0.0, 0.0, max(-v_max, min(v_max, 3.0 * dz)), 0.0)
+
     def _apply_rc(self) -> None:
         s = self.settings
         a, b, c, d = self._rc
@@ -461,7 +500,13 @@ class TelloSimulator:
         if dt > 0:
             before = m.state
             if m.state is VehicleState.FLYING:
-                self._apply_rc()  # latched rc, re-applied (the model resets targets on transitions)
+                if self._pending_move is not None:
+                    self._fly_move()
+                else:
+                    self._apply_rc()  # latched rc, re-applied (the model resets targets on transitions)
+            elif self._pending_move is not None:  # landed by itself, emergency: the move failed
+                self._reply_later(self._pending_move[0], "error")
+                self._pending_move = None
             m.step(dt)
             self._t_s = now
             if m.state is not before:
@@ -489,7 +534,7 @@ class TelloSimulator:
         if self._pending_land is not None and m.state is VehicleState.LANDED:
             self._reply_later(self._pending_land, "ok")
             self._pending_land = None
-        if m.state is VehicleState.FLYING and self._last_command_s is not None \
+        if m.state is VehicleState.FLYING and self._last_command_s is not None and self._pending_move is None \
                 and now - self._last_command_s > s.auto_land_s:
             log.warning("tello sim: no command for %.0f s: landing by itself", s.auto_land_s)
             m.land()

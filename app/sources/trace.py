@@ -9,7 +9,8 @@ One JSON object per line, one line per input frame:
                 "score": 0.97}],                             detection confidence 0..1
      "intrinsics": {"width": 640, "height": 480, "fx": .., "fy": .., "ppx": .., "ppy": ..}}  optional
 
-`"hands": []` means no hand in view. A hand whose `landmarks_m` is null or contains NaN keeps its
+`"hands": []` means no hand in view. An optional `"label"` per line is the frame's ground-truth
+gesture (synthetic traces, evaluation); replay ignores it. A hand whose `landmarks_m` is null or contains NaN keeps its
 place but has no 3-D landmarks (depth invalid: the safety policy sees an invalid hand, not
 garbage). An optional first line without "t" carries metadata, e.g.
 
@@ -144,18 +145,36 @@ def observation_to_json(obs: HandsObservation) -> dict[str, Any]:
 
 
 def write_trace(path: str | Path, observations: Iterable[HandsObservation],
-                metadata: dict[str, Any] | None = None) -> int:
-    """Write a trace; returns the number of frames. `metadata` becomes the first line."""
+                metadata: dict[str, Any] | None = None, labels: list[str] | None = None) -> int:
+    """Write a trace; returns the number of frames. `metadata` becomes the first line; `labels`
+    (optional, one per observation) are written as each line's ground-truth "label"."""
     p = Path(path)
     n = 0
     with p.open("w", encoding="utf-8") as fh:
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION}
         meta.update(metadata or {})
         fh.write(json.dumps(meta, separators=(",", ":")) + "\n")
-        for obs in observations:
-            fh.write(json.dumps(observation_to_json(obs), separators=(",", ":")) + "\n")
+        for i, obs in enumerate(observations):
+            line = observation_to_json(obs)
+            if labels is not None:
+                line["label"] = labels[i]
+            fh.write(json.dumps(line, separators=(",", ":")) + "\n")
             n += 1
     return n
+
+
+def read_trace_labels(path: str | Path) -> list[str]:
+    """The optional ground-truth "label" of every frame ("" where a line has none)."""
+    out = []
+    with Path(path).open("r", encoding="utf-8") as fh:
+        for line in fh:
+            line = line.strip()
+            if not line:
+                continue
+            obj = json.loads(line)
+            if isinstance(obj, dict) and "t" in obj:
+                out.append(str(obj.get("label", "")))
+    return out
 
 
 class TraceSource:

@@ -31,7 +31,7 @@ from typing import Any
 from app.clock import Clock
 from app.config.sections.vehicle import VehicleConfig
 from app.errors import ConfigError, VehicleError, VehicleLinkLost
-from app.messages import Event, Telemetry, VehicleCommand, VehicleState
+from app.messages import CommandKind, Event, Telemetry, VehicleCommand, VehicleState
 from app.vehicles import mavlink_modes as mm
 from app.vehicles.base import Vehicle
 from app.vehicles.mavlink_commands import CommandTracker, PendingCommand
@@ -112,6 +112,7 @@ class MavlinkVehicle(Vehicle):
         self._was_airborne = False
         self.setpoints_sent = 0
         self.heartbeats_sent = 0
+        self.handling_errors = 0
 
     # --- SequenceContext -------------------------------------------------------------------------
     @property
@@ -194,7 +195,12 @@ class MavlinkVehicle(Vehicle):
             out, self._events = self._events, []
             return out
         for msg in self._wire.read(self._mcfg.max_messages_per_poll, now_s):
-            self._handle(msg, now_s)
+            try:
+                self._handle(msg, now_s)
+            except Exception as exc:  # a well-formed packet with values we did not foresee
+                self.handling_errors += 1
+                log.warning("MAVLink %s from %d/%d not understood (%s): %s", msg.get_type(), msg.get_srcSystem(),
+                            msg.get_srcComponent(), type(exc).__name__, exc)
         self._check_link(now_s)
         self._commands.poll(now_s)
         self._advance_sequence(now_s)
@@ -222,9 +228,22 @@ class MavlinkVehicle(Vehicle):
                          yaw_deg=deg(st.yaw_rad), roll_deg=deg(st.roll_rad), pitch_deg=deg(st.pitch_rad),
                          flight_time_s=self._flight_time_s)
 
+    def send(self, cmd: VehicleCommand) -> None:
+        if not self._connected:
+            # Nothing to command yet (or any more): say so for actions, drop setpoints quietly.
+            failed = {CommandKind.TAKEOFF: "takeoff_failed", CommandKind.LAND: "land_failed"}
+            if cmd.kind not in (CommandKind.VELOCITY, CommandKind.HOVER):
+                self.emit(failed.get(cmd.kind, "command_failed"), cmd.t_s, command=cmd.kind.value,
+                          reason="not connected", step="start")
+            return
+        super().send(cmd)
+
     # --- extra actions (no CommandKind for them) -------------------------------------------------
     def return_to_launch(self, now_s: float) -> None:
         """Fly home and land (NAV_RETURN_TO_LAUNCH); ends in land_done / land_failed (via 'rtl')."""
+        if not self._connected:
+            self.emit("land_failed", now_s, via="rtl", reason="not connected", step="start")
+            return
         self._start_landing(now_s, rtl=True)
 
     @property
@@ -529,8 +548,8 @@ class MavlinkVehicle(Vehicle):
         if not st.armed:
             return VehicleState.EMERGENCY if (self._emergency and airborne) else VehicleState.LANDED
         kind = self.sequence_kind
-        if st.landed_state == mm.MAV_LANDED_STATE_LANDING or (kind in ("land", "rtl") and airborne):
-            return VehicleState.LANDING
+        if st.landed_state == mm.MAV_LANDED_STATE_LANDING or kind in ("land", "rtl"):
+            return VehicleState.LANDING  # until the autopilot disarms after touch-down (land_done)
         if kind == "takeoff" or st.landed_state == mm.MAV_LANDED_STATE_TAKEOFF:
             return VehicleState.TAKING_OFF
         return VehicleState.FLYING if airborne else VehicleState.ARMED

@@ -44,6 +44,8 @@ ESTIMATE_STALE_S = 5.0
 # STATUSTEXT text field length: a chunk this long is continued by the next chunk of the same id.
 STATUSTEXT_CHUNK_LEN = 50
 STATUSTEXT_KEEP = 64
+# An unfinished chunked text is reported anyway this long after its first chunk (s).
+STATUSTEXT_FLUSH_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -114,7 +116,7 @@ class VehicleStatus:
 
     statustexts: deque = field(default_factory=lambda: deque(maxlen=STATUSTEXT_KEEP))
     messages_seen: int = 0
-    _chunks: dict[int, list[str]] = field(default_factory=dict)
+    _chunks: dict[int, tuple[float, int, list[str], int]] = field(default_factory=dict)
 
     # --- decoding --------------------------------------------------------------------------------
     def is_from_vehicle(self, msg: Any) -> bool:
@@ -141,10 +143,11 @@ class VehicleStatus:
         if not self.is_from_vehicle(msg):
             return []
         self.messages_seen += 1
+        out = self._flush_chunks(now_s) if self._chunks else []
         handler = getattr(self, "_on_" + mtype, None)
         if handler is None:
-            return []
-        return handler(msg, now_s) or []
+            return out
+        return out + (handler(msg, now_s) or [])
 
     def _on_HEARTBEAT(self, msg: Any, now_s: float) -> list[Change]:
         if msg.type == mm.MAV_TYPE_GCS or msg.autopilot == mm.MAV_AUTOPILOT_INVALID:
@@ -219,24 +222,43 @@ class VehicleStatus:
         self.home_amsl_m = msg.altitude / 1000.0
 
     def _on_STATUSTEXT(self, msg: Any, now_s: float) -> list[Change]:
+        # Texts longer than 50 characters come as chunks of 50 with the same id and chunk_seq 0, 1, ...
+        # (PX4 even with id 0); a chunk shorter than 50 ends the text. A full-length text that is not
+        # continued is flushed by the next STATUSTEXT or after STATUSTEXT_FLUSH_S (see update()).
         raw = _text(msg.text)
         chunk_id = int(getattr(msg, "id", 0) or 0)
-        if chunk_id == 0:
-            text = raw
-        else:
-            parts = self._chunks.setdefault(chunk_id, [])
-            parts.append(raw)
-            if len(raw) >= STATUSTEXT_CHUNK_LEN:
-                return []  # more chunks follow
-            text = "".join(self._chunks.pop(chunk_id))
-            if len(self._chunks) > 16:  # lost final chunks must not pile up
-                self._chunks.clear()
+        seq = int(getattr(msg, "chunk_seq", 0) or 0)
+        out: list[Change] = []
+        pending = self._chunks.pop(chunk_id, None)
+        if pending is not None:
+            t_first, last_seq, parts, severity = pending
+            if seq == last_seq + 1:
+                parts.append(raw)
+                if len(raw) >= STATUSTEXT_CHUNK_LEN:
+                    self._chunks[chunk_id] = (t_first, seq, parts, severity)
+                    return out
+                return self._statustext(severity, "".join(parts), now_s)
+            out += self._statustext(severity, "".join(parts), now_s)
+        if len(raw) >= STATUSTEXT_CHUNK_LEN and seq == 0:
+            self._chunks[chunk_id] = (now_s, 0, [raw], int(msg.severity))
+            return out
+        return out + self._statustext(int(msg.severity), raw, now_s)
+
+    def _statustext(self, severity: int, text: str, now_s: float) -> list[Change]:
         text = text.strip()  # PX4 ends its texts with a tab
         if not text:
             return []
-        st = StatusText(now_s, int(msg.severity), text)
+        st = StatusText(now_s, severity, text)
         self.statustexts.append(st)
         return [Change("statustext", {"severity": st.severity, "text": text})]
+
+    def _flush_chunks(self, now_s: float) -> list[Change]:
+        out: list[Change] = []
+        for chunk_id, (t_first, _seq, parts, severity) in list(self._chunks.items()):
+            if now_s - t_first > STATUSTEXT_FLUSH_S or now_s < t_first:
+                del self._chunks[chunk_id]
+                out += self._statustext(severity, "".join(parts), now_s)
+        return out
 
     # --- derived values ---------------------------------------------------------------------------
     def altitude_m(self) -> float | None:

@@ -118,6 +118,7 @@ class MavlinkWire:
         self.stats = WireStats()
         self._conn: Any = None
         self._last_log: dict[str, float] = {}
+        self._unknown_seen: set[str] = set()
         self._log_clock = 0.0  # advanced by read(now_s); only used to rate-limit log lines
         self.mavlink = _dialect()
 
@@ -216,8 +217,11 @@ class MavlinkWire:
                 continue
             if mtype.startswith("UNKNOWN_"):
                 self.stats.unknown += 1
-                self._log_limited("unknown:" + mtype, logging.INFO,
-                                  "MAVLink message %s is not in the dialect; ignored", mtype)
+                level = logging.DEBUG if mtype in self._unknown_seen else logging.INFO
+                self._unknown_seen.add(mtype)
+                self._log_limited("unknown:" + mtype, level,
+                                  "MAVLink message %s is not in the dialect; ignored (PX4 EVENT 410 / 411 are "
+                                  "expected)", mtype)
                 continue
             self.stats.received += 1
             out.append(msg)

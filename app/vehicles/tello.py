@@ -54,7 +54,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from app.clock import Clock, MonotonicClock
+from app.clock import Clock, MonotonicClock, ReplayClock
 from app.config.sections.vehicle import VehicleConfig
 from app.errors import VehicleCommandRefused, VehicleError, VehicleLinkLost
 from app.messages import Event, Telemetry, VehicleCommand, VehicleState
@@ -73,6 +73,7 @@ MOTORS_STOPPED_AFTER_S = 2.5
 AIRBORNE_AT_CONNECT_M = 0.2
 BATTERY_LOW_HYSTERESIS_PCT = 5.0
 EMERGENCY_REPEATS = 3
+UP_MIN_CM, UP_MAX_CM = 20, 500   # range of the SDK's `up x`
 # Worker polling step while waiting for a reply (djitellopy's own is 100 ms).
 REPLY_POLL_S = 0.005
 # Receiver threads look at their stop flag this often.
@@ -93,7 +94,8 @@ def rc_values(vx_m_s: float, vy_m_s: float, vz_m_s: float, yaw_rate_deg_s: float
         v = float(v)
         if not math.isfinite(v):
             return 0
-        return int(max(-RC_LIMIT, min(RC_LIMIT, round(v / full_scale * RC_LIMIT))))
+        ratio = max(-1.0, min(1.0, v / full_scale))  # clamp first: 1e308 / 0.5 would overflow to inf
+        return int(round(ratio * RC_LIMIT))
 
     return (chan(vy_m_s, cfg.max_speed_m_s), chan(vx_m_s, cfg.max_speed_m_s),
             chan(vz_m_s, cfg.max_climb_m_s), chan(yaw_rate_deg_s, cfg.max_yaw_rate_deg_s))
@@ -279,7 +281,11 @@ class _DjiWire:
                                    f"vehicle.tello.state_port={state_port} cannot be used as well")
             self._runtime = _runtime
             _runtime.users += 1
-        self._tello = dt.Tello(host=host, retry_count=1)  # reuses the runtime: binds nothing
+        try:
+            self._tello = dt.Tello(host=host, retry_count=1)  # reuses the runtime: binds nothing
+        except Exception:
+            self._release_use()
+            raise
         # djitellopy sends to (host, 8889); the command port is ours to choose (a simulator: 9889).
         self._tello.address = self.address
         self._send_errors = 0
@@ -343,11 +349,14 @@ class _DjiWire:
 
     def close(self) -> None:
         """Drop our address; the last link to close releases the sockets and threads."""
-        global _runtime
         if self._closed:
             return
         self._closed = True
         self._dt.drones.pop(self.host, None)
+        self._release_use()
+
+    def _release_use(self) -> None:
+        global _runtime
         with _runtime_lock:
             self._runtime.users -= 1
             if self._runtime.users == 0 and _runtime is self._runtime:
@@ -357,7 +366,7 @@ class _DjiWire:
 
 @dataclass
 class _Job:
-    kind: str       # "takeoff" | "land" | "stop" | "reconnect" | "query"
+    kind: str       # "takeoff" | "climb" | "land" | "stop" | "reconnect"
     text: str
     timeout_s: float
     detail: dict[str, Any]
@@ -406,6 +415,9 @@ class TelloVehicle(Vehicle):
         t = self.tcfg
         if self._state is not VehicleState.DISCONNECTED:
             return
+        if isinstance(self.clock, ReplayClock):
+            log.warning("tello: a real drone (or simulator) runs in real time; on a replay clock its take-off "
+                        "and landing take no loop time at all. Replay against a Tello without --fast")
         self._abort.clear()
         self._reset_state()
         if self._wire is None:
@@ -447,9 +459,13 @@ class TelloVehicle(Vehicle):
                 self._motor_change_wall_s = wall
         self._start_threads()
         self._emit("connected", host=t.host, port=t.command_port,
-                       battery_pct=self._fields.get("bat"), airborne=self._state is VehicleState.FLYING)
+                   battery_pct=self._fields.get("bat"), airborne=self._state is VehicleState.FLYING)
 
     def close(self) -> None:
+        # No flight action here (the safety policy lands first), but never leave a moving rc
+        # latched in a drone we stop talking to: it would fly it until its 15 s auto-land.
+        if self._wire is not None and self._state is VehicleState.FLYING:
+            self._wire.send(rc_text((0, 0, 0, 0)))
         self._abort.set()
         self._jobs.put(None)
         for th in self._threads:
@@ -653,6 +669,8 @@ class TelloVehicle(Vehicle):
         self._state = VehicleState.LANDED
         self._clear_setpoint()
         if was is VehicleState.FLYING:
+            if self._wire is not None:  # in case we are wrong: it must not go on flying an old rc
+                self._wire.send(rc_text((0, 0, 0, 0)))
             self._emit("failsafe", reason="vehicle on the ground with motors stopped (auto-land, reboot "
                                           "or crash while the link believed it flying)", state="landed")
 
@@ -708,6 +726,12 @@ class TelloVehicle(Vehicle):
             airborne_guess = self._fields.get("h", 0.0) / 100.0 > AIRBORNE_AT_CONNECT_M
             reason = "no reply (timeout)" if reply is None else reply
             if job.kind == "takeoff":
+                climb_cm = self._climb_cm() if ok and self._state is VehicleState.TAKING_OFF else 0
+                if climb_cm:
+                    # The Tello climbs to its own ~0.8 m; `up` takes it on to vehicle.takeoff_height_m.
+                    # Still TAKING_OFF (no rc) until that move is answered.
+                    self._jobs.put(_Job("climb", f"up {climb_cm}", self.tcfg.takeoff_timeout_s, {}))
+                    return
                 if self._state is VehicleState.TAKING_OFF:
                     if ok or (reply is None and airborne_guess):
                         self._state = VehicleState.FLYING
@@ -718,6 +742,13 @@ class TelloVehicle(Vehicle):
                     self._emit("takeoff_done", altitude_m=self._fields.get("h", 0.0) / 100.0)
                 else:
                     self._emit("takeoff_failed", reason=reason, airborne=self._state is VehicleState.FLYING)
+            elif job.kind == "climb":
+                if self._state is VehicleState.TAKING_OFF:
+                    self._state = VehicleState.FLYING
+                    self._motor_change_wall_s = self._wall.now_s()
+                # Airborne either way; a failed climb only means a lower hover than configured.
+                self._emit("takeoff_done", altitude_m=self._fields.get("h", 0.0) / 100.0,
+                           **({} if ok else {"climb_failed": reason}))
             elif job.kind == "land":
                 if ok:
                     if self._state is VehicleState.LANDING:
@@ -737,6 +768,15 @@ class TelloVehicle(Vehicle):
                 self._reconnect_pending = False
                 if reply is not None and not ok:
                     log.warning("tello: reconnect 'command' answered %r", reply)
+
+    def _climb_cm(self) -> int:
+        """`up` distance from the height the Tello took off to, to vehicle.takeoff_height_m (0: none)."""
+        if not self.tcfg.climb_to_takeoff_height:
+            return 0
+        missing_cm = self.cfg.takeoff_height_m * 100.0 - self._fields.get("h", 0.0)
+        if missing_cm < UP_MIN_CM:  # the SDK's `up` takes 20..500 cm
+            return 0
+        return int(min(UP_MAX_CM, round(missing_cm)))
 
     # --- rc pacer thread --------------------------------------------------------------------
     def _pacer_main(self) -> None:

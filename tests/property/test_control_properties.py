@@ -15,12 +15,12 @@ from app.messages import (CommandKind, ControllerInput, DepthSource, GestureEven
                           PoseAngles)
 from tests.scenario.pilot import Pilot, hand_landmarks
 
-CFG = config_from_dict({})
+CFG = config_from_dict({})  # the defaults; the controller under test differs only in countdown length
 LIMITS = SpeedLimits.from_vehicle(CFG.vehicle)
 
 def flying_in_control() -> Pilot:
     """A fresh controller, flying in Control mode, engaged (the real path: gestures and replies)."""
-    p = Pilot().take_off().enter_control()
+    p = Pilot(config={"bindings": {"control_countdown_s": 0.5}}, takeoff_delay_s=0.1).take_off().enter_control()
     p.show().run(0.2)
     assert p.status.engaged
     return p
@@ -82,7 +82,8 @@ def test_dead_zone_is_symmetric(x, dz, sat):
     if dz >= sat:
         dz, sat = sat / 2, sat
     assert dead_zone_saturate(-x, dz, sat) == -dead_zone_saturate(x, dz, sat)
-    assert (dead_zone_saturate(x, dz, sat) == 0.0) == (abs(x) <= dz)
+    # Non-finite input is no measurement: 0. Otherwise zero exactly inside the dead zone.
+    assert (dead_zone_saturate(x, dz, sat) == 0.0) == (not math.isfinite(x) or abs(x) <= dz)
 
 
 @given(st.floats(-89, 89), st.floats(-89, 89), st.floats(-179, 179), st.floats(0.05, 1.0))

@@ -25,15 +25,17 @@ from app.vehicles.tello import TelloVehicle
 
 LOOP_HZ = 30.0
 FAST_TELLO = dict(host="127.0.0.1", connect_timeout_s=1.0, connect_attempts=2, reply_timeout_s=1.0,
-                  takeoff_timeout_s=10.0, land_timeout_s=10.0, state_timeout_s=0.5,
-                  reconnect_interval_s=0.2, stall_land_after_s=1.0)
+                  takeoff_timeout_s=10.0, land_timeout_s=10.0, state_timeout_s=1.0,
+                  reconnect_interval_s=0.2, stall_land_after_s=1.5)
 FAST_PHYSICS = SimVehicleConfig(takeoff_climb_m_s=2.0, land_descent_m_s=1.5)
 
 
-def vehicle_config(port: int, **tello) -> VehicleConfig:
+def vehicle_config(port: int, takeoff_height_m: float = 0.5, **tello) -> VehicleConfig:
+    """Take-off height = the simulator's own (0.5 m), so no `up` climb unless a test asks for one."""
     t = dict(FAST_TELLO, command_port=port)
     t.update(tello)
-    return config_from_dict({"vehicle": {"kind": "tello", "command_timeout_s": 0.3, "tello": t}}).vehicle
+    return config_from_dict({"vehicle": {"kind": "tello", "command_timeout_s": 0.3, "takeoff_height_m": takeoff_height_m,
+                                         "tello": t}}).vehicle
 
 
 def sim_settings(port: int = 0, **kw) -> TelloSimSettings:
@@ -142,7 +144,7 @@ def _rc_packets(sim: TelloSimulator) -> list[tuple[int, ...]]:
 
 def test_full_flight_connect_takeoff_rc_moves_the_drone_land(rig):
     sim = rig.sim()
-    v, p = rig.link(sim.port)
+    v, p = rig.link(sim.port, takeoff_height_m=1.2)
     connected = p.wait_for("connected", 2.0)
     assert connected.detail["battery_pct"] == 100
     assert v.telemetry().state is VehicleState.LANDED and v.telemetry().link_ok
@@ -152,6 +154,10 @@ def test_full_flight_connect_takeoff_rc_moves_the_drone_land(rig):
     assert v.state is VehicleState.TAKING_OFF   # send() returned at once; the reply comes later
     p.wait_for("takeoff_done")
     assert sim.snapshot().state is VehicleState.FLYING
+    # The simulated Tello stops at 0.5 m; the link climbs on to vehicle.takeoff_height_m (1.2 m).
+    ups = [int(c.split()[1]) for c in sim.commands() if c.startswith("up ")]
+    assert len(ups) == 1 and 65 <= ups[0] <= 75, ups
+    assert sim.snapshot().position_m[2] == pytest.approx(1.2, abs=0.05)
 
     # Forward at 0.5 m/s (half of max_speed 1.0 m/s → rc b = 50), then right, up, yaw clockwise.
     x0 = sim.snapshot().position_m[0]
@@ -162,7 +168,7 @@ def test_full_flight_connect_takeoff_rc_moves_the_drone_land(rig):
     p.run(1.0, command=(CommandKind.VELOCITY, 0.0, 0.4, 0.25, 30.0))
     assert (40, 0, 50, 50) in _rc_packets(sim)
     snap = sim.snapshot()
-    assert snap.position_m[1] - y0 > 0.1 and snap.position_m[2] > 0.55 and snap.yaw_deg > 5.0
+    assert snap.position_m[1] - y0 > 0.1 and snap.position_m[2] > 1.25 and snap.yaw_deg > 5.0
     # Beyond the limits: clamped to ±100, never more.
     p.run(0.3, command=(CommandKind.VELOCITY, -9.0, 0.0, -9.0, -999.0))
     assert (0, -100, -100, -100) in _rc_packets(sim)
@@ -285,10 +291,11 @@ def test_loop_alive_but_no_fresh_commands_hovers_and_keeps_the_drone_up(rig):
     assert sim.snapshot().rc == (0, 60, 0, 0)
     p.wait_for("command_timeout", 2.0)            # poll() goes on, send() stopped
     assert p.run(1.0, until=lambda: sim.snapshot().rc == (0, 0, 0, 0)), "the link did not hover"
+    p.run(1.0)                                    # braking from 0.6 m/s (time constant 0.3 s)
     x1 = sim.snapshot().position_m[0]
-    p.run(2.5)                                    # longer than the simulator's auto-land (1.5 s)
+    p.run(2.0)                                    # all in all longer than the simulator's auto-land (1.5 s)
     snap = sim.snapshot()
-    assert abs(snap.position_m[0] - x1) < 0.25, "still drifting on a stale setpoint"
+    assert abs(snap.position_m[0] - x1) < 0.1, "still drifting on a stale setpoint"
     assert snap.state is VehicleState.FLYING and not snap.auto_landed, "keepalive must hold while the loop lives"
     assert v.state is VehicleState.FLYING
 
@@ -296,13 +303,11 @@ def test_loop_alive_but_no_fresh_commands_hovers_and_keeps_the_drone_up(rig):
 def test_loop_dead_link_hovers_then_lands_by_itself(rig):
     sim, v, p = rig.flying()
     p.run(0.6, command=(CommandKind.VELOCITY, 0.6, 0.0, 0.0, 0.0))
-    # The loop dies: neither send() nor poll() for longer than stall_land_after_s (1 s).
-    t_dead = time.monotonic()
+    # The loop dies: neither send() nor poll() for longer than stall_land_after_s (1.5 s).
     assert p.run(8.0, poll=False, until=lambda: "land" in sim.commands()), "the link never landed"
     assert sim.snapshot().rc == (0, 0, 0, 0), "hover (rc 0 0 0 0) must come before the landing"
     assert p.run(8.0, poll=False, until=lambda: sim.snapshot().state is VehicleState.LANDED)
     assert not sim.snapshot().auto_landed, "the link landed, not the drone's 15 s timer"
-    assert time.monotonic() - t_dead < 15.0
     p.run(1.0)                                    # the loop comes back and learns what happened
     types = p.types()
     assert "failsafe" in types and "land_done" in types

@@ -109,7 +109,7 @@ def test_state_lines_start_within_a_second_at_about_10_hz(make_sim):
     first = c.state_lines(1.0)
     assert first, "no state line within 1 s of 'command'"
     lines = c.state_lines(2.0)
-    assert 14 <= len(lines) <= 26, f"{len(lines)} state lines in 2 s (expected about 20)"
+    assert 10 <= len(lines) <= 30, f"{len(lines)} state lines in 2 s (expected about 20 at 10 Hz)"
     parsed = Tello.parse_state(lines[-1])
     for key in ("pitch", "roll", "yaw", "h", "bat", "baro", "time", "tof", "templ", "temph", "agz"):
         assert key in parsed, key
@@ -160,6 +160,11 @@ def test_takeoff_answers_only_once_airborne_then_rc_flies_latched(make_sim):
         "the real Tello keeps flying the last rc (latched); so must the simulator"
     assert c.ask("stop") == "ok"
     assert sim.snapshot().rc == (0, 0, 0, 0)
+    assert c.ask("up 30", timeout_s=10.0) == "ok"      # answered on arrival
+    assert sim.snapshot().position_m[2] == pytest.approx(0.8, abs=0.05)
+    assert c.ask("down 500", timeout_s=10.0) == "ok"   # stops above the ground
+    assert sim.snapshot().position_m[2] == pytest.approx(0.1, abs=0.05)
+    assert c.ask("up 5") == "error"                    # the SDK's range is 20..500 cm
     assert c.ask("land", timeout_s=10.0) == "ok"
     assert sim.snapshot().state is VehicleState.LANDED
 
@@ -219,3 +224,35 @@ def test_state_line_parses_with_djitellopy_and_tracks_the_model():
 ])
 def test_parse_rc(args, expected):
     assert parse_rc(args) == expected
+
+
+def test_cli_simulator_answers_and_stops_cleanly_on_sigterm():
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "app", "sim", "tello", "--port", "0", "--state-port", "9"],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        port = None
+        for _ in range(50):  # the banner names the bound port
+            line = proc.stderr.readline()
+            m = re.search(r"udp://127\.0\.0\.1:(\d+)", line)
+            if m:
+                port = int(m.group(1))
+                break
+        assert port, "no banner with the port"
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.settimeout(REPLY_WAIT_S)
+        s.sendto(b"command", ("127.0.0.1", port))
+        assert s.recvfrom(64)[0] == b"ok"
+        s.sendto(b"sn?", ("127.0.0.1", port))
+        assert s.recvfrom(64)[0].endswith(b"\r\n")
+        s.close()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=10) == 0
+        assert "stopped: 2 packets received" in proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -93,3 +93,39 @@ def test_missing_and_corrupt_recordings_are_clear_errors(tmp_path):
         other = tmp_path / "x.mp4"
         other.write_bytes(b"")
         list(iter_recording(other))
+
+
+def test_db3_replay_through_the_loop_feeds_perception_every_frame(recording):
+    """A camera recording drives the loop: every decoded frame reaches perception, with depth."""
+    from app.clock import ReplayClock
+    from app.config.sections.vehicle import VehicleConfig
+    from app.loop import ControlLoop, LoopStages
+    from app.messages import ControlChannels, ControllerOutput, ControllerStatus, HandsObservation
+    from app.vehicles.sim import SimVehicle
+
+    seen = []
+
+    class CountingPerception:  # stands in for the ONNX models (tested on their own)
+        def process(self, frame):
+            seen.append((frame.index, frame.t_s, float(frame.depth_m[20, 20])))
+            return HandsObservation(frame.t_s, frame.index, ())
+
+    status = ControllerStatus("command", "disarmed", 1, ControlChannels(), (), "none")
+
+    class Idle:
+        def __init__(self):
+            self.obs = 0
+
+        def step(self, inp):
+            self.obs += inp.observation is not None
+            return ControllerOutput((), (), status)
+
+    clock = ReplayClock()
+    ctl = Idle()
+    loop = ControlLoop(RealSenseReplaySource(recording), LoopStages(controller=ctl, perception=CountingPerception()),
+                       SimVehicle(VehicleConfig(), clock), clock, tail_s=0.0)
+    loop.run()
+    assert [s[0] for s in seen] == list(range(7, 13))
+    assert seen[0][1] == pytest.approx(0.0)
+    assert [s[2] for s in seen] == pytest.approx([0.400 + i * 0.001 for i in range(7, 13)], abs=1e-4)
+    assert ctl.obs == 6

@@ -80,6 +80,7 @@ class Pilot:
     respond: bool = True              # reply to discrete commands at all
     frames: bool = True               # the input delivers frames/samples (False: the input goes stale)
     camera: bool = True               # False: a glove (samples arrive, no hand observations)
+    sim: bool = False                 # fly the spine's SimVehicle (real dynamics) instead of scripted replies
 
     def __post_init__(self) -> None:
         self.cfg = config_from_dict(self.config)
@@ -93,6 +94,15 @@ class Pilot:
         self.log: list[tuple[float, ControllerOutput]] = []
         self.last_input_t: float | None = None
         self.last_hand_t: float | None = None
+        self.vehicle = None
+        if self.sim:
+            from app.clock import ReplayClock
+            from app.vehicles.sim import SimVehicle
+
+            self.clock = ReplayClock(0.0)
+            self.vehicle = SimVehicle(self.cfg.vehicle, self.clock)
+            self.vehicle.connect(0.0)
+            self.telemetry = self.vehicle.telemetry()
 
     # -------------------------------------------------------------- the operator
     def show(self, **pose: Any) -> "Pilot":
@@ -127,7 +137,13 @@ class Pilot:
         self._gestures, self._events = [], []
         out = self.ctrl.step(inp)
         self.log.append((self.t, out))
-        if self.respond:
+        if self.vehicle is not None:
+            self.clock.set(self.t)
+            for c in out.commands:
+                self.vehicle.send(c)
+            self._events.extend(self.vehicle.poll(self.t))
+            self.telemetry = self.vehicle.telemetry()
+        elif self.respond:
             for c in out.commands:
                 if c.kind == CommandKind.TAKEOFF:
                     self._scheduled.append((self.t + self.takeoff_delay_s, "takeoff_done"))

@@ -230,5 +230,45 @@ def test_vehicle_failsafe_lands_and_landed_telemetry_disarms():
     p.event("failsafe").run(0.1)
     assert p.first(L) is not None
     p.telemetry = Telemetry(p.t, VehicleState.LANDED)
-    p.run(0.1)
+    p.run(0.6)
     assert p.flight == "disarmed" and p.status.active_safety == ()
+
+
+def test_garbage_time_stamps_cannot_disable_the_hand_lost_timer():
+    from app.messages import ControllerInput, HandsObservation
+
+    p = Pilot().take_off().enter_control()
+    p.show().run(0.2).show(pitch_deg=30).run(0.5)
+    assert p.moving()
+    t0 = p.t
+    # Frames keep coming but carry NaN / future time stamps and no usable hand.
+    for i in range(30):
+        bad_t = [math.nan, math.inf, p.t + 100.0][i % 3]
+        out = p.ctrl.step(ControllerInput(p.t, HandsObservation(bad_t, 0, ()), last_input_t_s=bad_t))
+        p.log.append((p.t, out))
+        p.t += DT_S
+    assert p.moving(since=t0) == []
+    assert "hand_lost" in p.status.active_safety and "input_stale" in p.status.active_safety
+    # A NaN tick time keeps the last good time.
+    out = p.ctrl.step(ControllerInput(math.nan, None))
+    assert out.status.t_s == pytest.approx(p.t - DT_S) and any(e.type == "bad_tick_time" for e in out.events)
+
+
+def test_malformed_hands_are_no_hand_not_a_crash():
+    import numpy as np
+
+    from app.messages import ControllerInput, Hand, HandsObservation
+
+    p = Pilot().take_off().enter_control()
+    p.show().run(0.2).show(pitch_deg=30).run(0.3)
+    t0 = p.t
+    bad_hands = [Hand(np.zeros((20, 3)), "Right", 0.9), Hand([["a"] * 3] * 21, "Right", 0.9),
+                 Hand(None, "Right", 0.9), Hand(np.zeros((21, 3)), "Right", None),  # type: ignore[arg-type]
+                 Hand(np.full((21, 3), 0.3), "Right", 0.9, depth_valid=np.ones((21, 2), bool))]
+    for i in range(30):
+        h = bad_hands[i % len(bad_hands)]
+        out = p.ctrl.step(ControllerInput(p.t, HandsObservation(p.t, 0, (h,), operator_index=0), last_input_t_s=p.t))
+        p.log.append((p.t, out))
+        p.t += DT_S
+    assert p.moving(since=t0) == []
+    assert p.status.flight_state == "flying"

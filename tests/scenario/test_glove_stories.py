@@ -7,7 +7,7 @@ import pytest
 from app.messages import CommandKind
 from tests.scenario.pilot import DT_S, Pilot
 
-GLOVE = {"bindings": {"profile": "glove"}, "source": {"kind": "glove"}}
+GLOVE = {"bindings": {}, "source": {"kind": "glove"}}  # profile auto → glove
 
 
 def glove_pilot(**cfg) -> Pilot:
@@ -85,3 +85,13 @@ def test_speed_level_scales_the_moves():
     p.gesture("TU").run(2.5)
     p.gesture("RD").run(0.5)
     assert p.commands()[-1][1].vy_m_s == pytest.approx(1.0)
+
+
+def test_half_fist_reported_separately_combines_within_the_prefix_timeout():
+    p = glove_pilot()
+    p.gesture("TU").run(2.5)
+    p.gesture("HF").run(0.5).gesture("LD").run(0.3)
+    assert p.commands()[-1][1].vx_m_s > 0 and p.commands()[-1][1].vy_m_s == 0   # forward, not left
+    p.run(1.0)
+    p.gesture("HF").run(2.5).gesture("LD").run(0.3)                             # too late: plain LD
+    assert p.events("prefix_timeout") and p.commands()[-1][1].vy_m_s < 0

@@ -34,6 +34,7 @@ class FakeSystemd:
         self.messages: list[tuple[float, str]] = []
 
     def collect_until(self, deadline_s: float) -> None:
+        self.collected_until_s = deadline_s
         while time.monotonic() < deadline_s:
             try:
                 data = self.sock.recv(4096)
@@ -74,7 +75,7 @@ def test_watchdog_interval_is_half_of_watchdogsec(monkeypatch):
     assert watchdog_interval_s() is None
 
 
-def run_service(tmp_path: Path, extra: list[str], run_for_s: float) -> FakeSystemd:
+def run_service(tmp_path: Path, extra: list[str], run_for_s: float, kill: bool = False) -> FakeSystemd:
     trace = empty_trace(tmp_path / "idle.jsonl", duration_s=run_for_s + 5)
     fake = FakeSystemd(tmp_path / "notify")
     env = dict(os.environ, NOTIFY_SOCKET=str(fake.path), WATCHDOG_USEC="400000")
@@ -83,7 +84,10 @@ def run_service(tmp_path: Path, extra: list[str], run_for_s: float) -> FakeSyste
     try:
         fake.collect_until(time.monotonic() + run_for_s)
     finally:
-        proc.terminate()
+        if kill:  # a stalled loop would only die by systemd's SIGABRT/SIGKILL too
+            proc.kill()
+        else:
+            proc.terminate()
         try:
             proc.wait(timeout=20)
         except subprocess.TimeoutExpired:
@@ -105,15 +109,15 @@ def test_service_sends_ready_then_periodic_watchdog(tmp_path):
 
 
 def test_watchdog_pings_stop_when_the_loop_stalls(tmp_path):
-    fake = run_service(tmp_path, ["--inject-stall-after-s", "1.5"], run_for_s=7.0)
+    fake = run_service(tmp_path, ["--inject-stall-after-s", "1.5"], run_for_s=7.0, kill=True)
     ready = fake.times_of("READY=1")
     pings = fake.times_of("WATCHDOG=1")
     assert ready and len(pings) >= 2, fake.messages
     last = max(pings)
-    # After the stall starts no more pings: the last one is well before the end of collection.
-    end = fake.messages[-1][0] if fake.messages else last
-    assert time.monotonic() - last > 3.0 or end - last < 1.0
-    assert last - ready[0] < 3.5, (ready, pings)
+    # Pinging went on until the stall (1.5 s of loop time after READY, plus a ping interval)...
+    assert 1.0 < last - ready[0] < 2.5, (ready, pings)
+    # ...and then stopped for good, although the process was still alive for seconds.
+    assert fake.collected_until_s - last > 3.0, (ready, pings)
 
 
 def test_rotation_deletes_oldest_first_and_keeps_current(tmp_path):

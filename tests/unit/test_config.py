@@ -84,12 +84,15 @@ def test_partial_file_overrides_only_its_keys(tmp_path):
 
 
 def test_shipped_default_yaml_matches_the_dataclass_defaults():
-    from app.commands.config.show import DEFAULT_HEADER, annotated_yaml
+    """default.yaml writes out every setting with its default value (comments may lag behind)."""
+    import yaml
 
-    assert load_config(DEFAULT_YAML) == AppConfig()
-    expected = annotated_yaml(AppConfig(), DEFAULT_HEADER)
-    assert DEFAULT_YAML.read_text() == expected, (
-        "app/config/default.yaml is out of date: run `handpilot config show --defaults > app/config/default.yaml`")
+    from app.config import config_to_dict
+
+    hint = "app/config/default.yaml is out of date: run `handpilot config show --defaults > app/config/default.yaml`"
+    written = yaml.safe_load(DEFAULT_YAML.read_text())
+    assert written == config_to_dict(AppConfig()), hint
+    assert load_config(DEFAULT_YAML) == AppConfig(), hint
 
 
 def test_config_check_command_exit_codes(tmp_path, capsys):

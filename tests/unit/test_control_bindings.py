@@ -15,13 +15,22 @@ def test_rgbd_profile_is_the_default():
     assert b.prefix_timeout_s == 2.0 and b.control_countdown_s == 5.0
 
 
-def test_glove_profile_follows_the_glove_system():
-    b = config_from_dict({"bindings": {"profile": "glove"}}).bindings
-    seqs = {tuple(x.sequence): x.action for x in b.resolved()}
+def test_the_auto_profile_follows_the_source_kind():
+    b = config_from_dict({}).bindings
+    assert b.profile == "auto" and b.profile_for("glove") == "glove" and b.profile_for("trace") == "rgbd"
+    assert b.profile_for("realsense") == "rgbd"
+    assert config_from_dict({"bindings": {"profile": "rgbd"}}).bindings.profile_for("glove") == "rgbd"
+
+
+@pytest.mark.parametrize("cfg", [{"profile": "glove"}, {}])
+def test_glove_profile_follows_the_glove_system(cfg):
+    b = config_from_dict({"bindings": cfg}).bindings
+    seqs = {tuple(x.sequence): x.action for x in b.resolved("glove")}
     assert seqs == {("LD",): "move_left", ("RD",): "move_right", ("UM",): "move_up", ("DM",): "move_down",
                     ("CF",): "disarm", ("TU",): "takeoff", ("OS",): "arm", ("LF",): "hover", ("RS",): "forced_land",
                     ("HF+LD",): "move_forward", ("HF+RD",): "move_backward", ("HF+UM",): "turn_left",
-                    ("HF+DM",): "turn_right"}
+                    ("HF+DM",): "turn_right", ("HF", "LD"): "move_forward", ("HF", "RD"): "move_backward",
+                    ("HF", "UM"): "turn_left", ("HF", "DM"): "turn_right"}
 
 
 def test_custom_bindings_are_validated():

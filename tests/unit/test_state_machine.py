@@ -80,7 +80,7 @@ def apply(sm: FlightStateMachine, stimulus: str, t: float = 1.0) -> list[Command
     kind, _, name = stimulus.partition(":")
     if kind == "event":
         if name.startswith("command_failed("):
-            sm.on_vehicle_event(Event(t, "command_failed", "vehicle", {"kind": name[15:-1]}))
+            sm.on_vehicle_event(Event(t, "command_failed", "vehicle", {"command": name[15:-1]}))
         else:
             sm.on_vehicle_event(Event(t, name, "vehicle"))
     elif kind == "action":
@@ -180,7 +180,16 @@ def test_moves_are_bounded_and_end_in_hover():
 def test_telemetry_follows_the_vehicle():
     sm = make_machine("flying_command")
     sm.on_telemetry(Telemetry(5.0, VehicleState.LANDED))
+    sm.on_telemetry(Telemetry(5.4, VehicleState.LANDED))
+    assert sm.flight == F.FLYING                   # a lagging state report must not bounce us
+    sm.on_telemetry(Telemetry(5.5, VehicleState.LANDED))
     assert sm.flight == F.DISARMED
+    # Armed on the ground: a link without an arm state reports "landed"; only "disarmed" disarms.
+    sm = make_machine("armed")
+    sm.on_telemetry(Telemetry(6.0, VehicleState.LANDED))
+    sm.on_telemetry(Telemetry(9.0, VehicleState.LANDED))
+    assert sm.flight == F.ARMED
+    sm = make_machine("disarmed")
     sm.on_telemetry(Telemetry(6.0, VehicleState.FLYING))
     assert sm.flight == F.FLYING
     # Telemetry older than the state change, or from a link that is down, is not believed.
@@ -198,7 +207,8 @@ def test_takeoff_timeout_is_flagged_once():
     assert not sm.takeoff_timed_out
     sm.tick(10.0, hand_lost=False, severity=Severity.NONE)
     assert sm.takeoff_timed_out
-    assert [e.type for e in sm.drain()[1]].count("takeoff_timeout") == 1
+    apply(sm, "event:takeoff_failed", t=10.1)
+    assert sm.flight == F.DISARMED and not sm.takeoff_timed_out
 
 
 def test_prefix_times_out():

@@ -6,7 +6,9 @@ vehicle's takeoff_done, THUMBS_UP and its countdown, a neutral pose), then stepp
 30 Hz with a moving synthetic hand (app.handmodel, sinusoidal roll/pitch/yaw/depth plus 2 mm
 landmark noise, precomputed so only the controller is timed). Also timed alone: hand_angles,
 the filter chain, and a Command-mode step without an observation. Target: ≤ 0.2 ms per step.
-Wall-clock timing (perf_counter_ns) on an otherwise idle CPU; medians and p99 in microseconds.
+Wall-clock timing (perf_counter_ns) and, for the controller step, the thread's CPU time
+(thread_time_ns: excludes time the scheduler gave to other processes, so its p99 is the code's
+own tail on a busy host); medians and p99 in microseconds.
 """
 
 from __future__ import annotations
@@ -84,15 +86,19 @@ def main(args: argparse.Namespace) -> int:
         return 1
 
     print(f"timing {args.steps} controller steps ...", file=sys.stderr)
-    ns, moving = [], 0
+    ns, cpu_ns, moving = [], [], 0
     clock = time.perf_counter_ns
+    cpu = time.thread_time_ns
     for i in range(args.steps):
         h = hands[i % n_frames]
         obs = HandsObservation(t, i, (h,), operator_index=0)
         inp = ControllerInput(t, obs, (), (), None, t)
+        c0 = cpu()
         t0 = clock()
         out = ctrl.step(inp)
-        ns.append(clock() - t0)
+        t1 = clock()
+        cpu_ns.append(cpu() - c0)
+        ns.append(t1 - t0)
         t += dt
         moving += any(c.kind.value == "velocity" for c in out.commands)
     if out.status.flight_state != "flying":
@@ -121,7 +127,8 @@ def main(args: argparse.Namespace) -> int:
         idle.step(inp)
         idle_ns.append(clock() - t0)
 
-    result = {"filter": args.filter, "controller_step": _stats_us(ns), "hand_angles": _stats_us(angles_ns),
+    result = {"filter": args.filter, "controller_step": _stats_us(ns),
+              "controller_step_cpu": _stats_us(cpu_ns), "hand_angles": _stats_us(angles_ns),
               "filter_chain": _stats_us(filt_ns), "command_mode_step_no_observation": _stats_us(idle_ns),
               "velocity_ticks_fraction": round(moving / args.steps, 3), "target_us": 200.0,
               "meets_target": _stats_us(ns)["p50_us"] <= 200.0}

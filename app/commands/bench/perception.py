@@ -9,8 +9,9 @@ and per stage (pre = image conversion, letterbox and crops; palm; landmark; post
 projection, next region, depth, selection) the median and p99 in milliseconds.
 With `--mediapipe-python PATH` (a Python with mediapipe==0.10.21, development only), MediaPipe's
 Hands is timed on the same frames in the same run (static mode and tracking mode, complexity
-0 = lite and 1 = full) and the ratios ours/MediaPipe are reported. The whole run is pinned to one
-CPU so "1 thread" means the same for both.
+0 = lite and 1 = full, max_num_hands 1) and the ratios ours/MediaPipe are reported. Our runs and
+MediaPipe's are interleaved in rounds, so load changes on a shared host hit both alike, and the
+whole run is pinned to one CPU, so "1 thread" means the same for both.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ HELP = "time the hand perception pipeline per stage (and MediaPipe's, with --med
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--frames", type=int, default=12, help="distinct frames (default 12)")
-    parser.add_argument("--repeats", type=int, default=10, help="passes over the frames (default 10)")
+    parser.add_argument("--repeats", type=int, default=4, help="passes over the frames per round (default 4)")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds over all configurations (default 3)")
     parser.add_argument("--models", default="lite,full", help="comma list of lite,full")
     parser.add_argument("--precisions", default="fp32,int8", help="comma list of fp32,int8")
     parser.add_argument("--mediapipe-python", default=None, metavar="PATH",
@@ -86,54 +88,89 @@ def _pick_images(n: int) -> list:
     return chosen[::step][:n]
 
 
-def _bench_ours(pcfg, frames, repeats, progress) -> dict:
-    import dataclasses
+def _ours_detection(p, frames, repeats, rec) -> int:
     import time
 
     from app.messages import Frame
-    from app.perception.pipeline import STAGES, OnnxPerception
+    from app.perception.pipeline import STAGES
 
-    out = {}
-    # Detection frames (static-image mode).
-    p = OnnxPerception(dataclasses.replace(pcfg, static_image_mode=True, max_hands=1), timer=time.perf_counter)
-    for f in frames[:2]:
-        p.process(Frame(0.0, 0, f))
-    rec = {s: [] for s in STAGES + ("total",)}
     hands = 0
     for _ in range(repeats):
         for i, f in enumerate(frames):
             t0 = time.perf_counter()
             obs = p.process(Frame(0.0, i, f))
-            total = (time.perf_counter() - t0) * 1e3
+            rec["total"].append((time.perf_counter() - t0) * 1e3)
             hands += bool(obs.hands)
             for s in STAGES:
                 rec[s].append(getattr(p.times, s) * 1e3)
-            rec["total"].append(total)
-    out["detection"] = {s: _stats(v) for s, v in rec.items()}
-    out["detection"]["hand_found_fraction"] = round(hands / max(1, repeats * len(frames)), 3)
-    progress("detection")
-    # Tracking frames: each frame repeated; the first call detects, the rest track.
-    p = OnnxPerception(dataclasses.replace(pcfg, static_image_mode=False, max_hands=1), timer=time.perf_counter)
-    rec = {s: [] for s in STAGES + ("total",)}
-    lost = 0
+    return hands
+
+
+def _ours_tracking(p, frames, repeats, rec) -> int:
+    """Each frame repeated; the first two calls (detection, first track) are not timed."""
+    import time
+
+    from app.messages import Frame
+    from app.perception.pipeline import STAGES
+
+    redetections = 0
     for i, f in enumerate(frames):
         p.reset()
         p.process(Frame(0.0, i, f))
         p.process(Frame(0.0, i, f))
         for _ in range(repeats):
             t0 = time.perf_counter()
-            obs = p.process(Frame(0.0, i, f))
+            p.process(Frame(0.0, i, f))
             total = (time.perf_counter() - t0) * 1e3
             if p.times.detection_frame:
-                lost += 1
+                redetections += 1  # tracking lost on a still frame: not a tracking frame
                 continue
+            rec["total"].append(total)
             for s in STAGES:
                 rec[s].append(getattr(p.times, s) * 1e3)
-            rec["total"].append(total)
-    out["tracking"] = {s: _stats(v) for s, v in rec.items()}
-    out["tracking"]["redetections"] = lost
-    progress("tracking")
-    return out
+    return redetections
+
+
+class _MediaPipeServer:
+    def __init__(self, python: str, frames) -> None:
+        import json
+        import subprocess
+        import tempfile
+        from pathlib import Path
+
+        import numpy as np
+
+        self._tmp = tempfile.TemporaryDirectory()
+        fp = Path(self._tmp.name) / "frames.npz"
+        np.savez(fp, frames=np.stack(frames))
+        helper = Path(__file__).resolve().parents[2] / "perception" / "mediapipe_bench.py"
+        self.proc = subprocess.Popen([python, str(helper), str(fp)], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        line = self.proc.stdout.readline()
+        if not line:
+            self.close()
+            raise RuntimeError(f"{python} could not run mediapipe (is mediapipe==0.10.21 installed there?)")
+        self.version = json.loads(line).get("version")
+
+    def run(self, mode: str, complexity: int, repeats: int) -> list[float]:
+        import json
+
+        self.proc.stdin.write(json.dumps({"mode": mode, "complexity": complexity, "repeats": repeats}) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError("the mediapipe helper stopped")
+        return json.loads(line)["ms"]
+
+    def close(self) -> None:
+        try:
+            if self.proc.poll() is None:
+                self.proc.stdin.write('{"mode": "quit"}\n')
+                self.proc.stdin.flush()
+                self.proc.wait(timeout=30)
+        except Exception:
+            self.proc.kill()
+        self._tmp.cleanup()
 
 
 def main(args: argparse.Namespace) -> int:
@@ -141,9 +178,8 @@ def main(args: argparse.Namespace) -> int:
     import json
     import os
     import platform
-    import subprocess
     import sys
-    import tempfile
+    import time
     from pathlib import Path
 
     import cv2
@@ -151,6 +187,8 @@ def main(args: argparse.Namespace) -> int:
     import onnxruntime as ort
 
     from app.config.sections.perception import PerceptionConfig
+    from app.messages import Frame
+    from app.perception.pipeline import STAGES, OnnxPerception
 
     if not args.no_pin and hasattr(os, "sched_setaffinity"):
         cpus = sorted(os.sched_getaffinity(0))
@@ -168,49 +206,77 @@ def main(args: argparse.Namespace) -> int:
     def progress(msg):
         print(f"bench perception: {msg}", file=sys.stderr, flush=True)
 
-    result = {"frames": len(frames), "frame_size": [640, 480], "repeats": args.repeats,
+    keys = [(m, pr) for m in args.models.split(",") if m for pr in args.precisions.split(",") if pr]
+    result = {"frames": len(frames), "frame_size": [640, 480], "repeats": args.repeats, "rounds": args.rounds,
               "intra_op_threads": 1, "pinned_cpu": not args.no_pin,
               "onnxruntime": ort.__version__, "opencv": cv2.__version__, "machine": platform.machine(),
               "cpu_count": os.cpu_count(), "ours": {}}
     base = PerceptionConfig(intra_op_threads=1, **({"models_dir": args.models_dir} if args.models_dir else {}))
-    for model in [m for m in args.models.split(",") if m]:
-        for prec in [p for p in args.precisions.split(",") if p]:
-            key = f"{model}_{prec}"
-            progress(f"{key} ...")
-            result["ours"][key] = _bench_ours(dataclasses.replace(base, model=model, precision=prec), frames,
-                                              args.repeats, lambda s, k=key: progress(f"{k} {s} done"))
+    pipes = {}
+    for model, prec in keys:
+        cfg = dataclasses.replace(base, model=model, precision=prec, max_hands=1)
+        det = OnnxPerception(dataclasses.replace(cfg, static_image_mode=True), timer=time.perf_counter)
+        trk = OnnxPerception(dataclasses.replace(cfg, static_image_mode=False), timer=time.perf_counter)
+        for f in frames[:2]:
+            det.process(Frame(0.0, 0, f))
+        pipes[(model, prec)] = (det, trk)
+    server = None
+    mp_error = None
+    if not args.mediapipe_python:
+        import importlib.util
 
+        if importlib.util.find_spec("mediapipe") is not None:  # this Python has it: serve from here
+            args.mediapipe_python = sys.executable
+        else:
+            mp_error = "mediapipe not importable here; pass --mediapipe-python PATH to compare"
     if args.mediapipe_python:
-        helper = Path(__file__).resolve().parents[2] / "perception" / "mediapipe_bench.py"
-        with tempfile.TemporaryDirectory() as tmp:
-            fp = Path(tmp) / "frames.npz"
-            np.savez(fp, frames=np.stack(frames))
-            op = Path(tmp) / "mp.json"
-            progress("MediaPipe (subprocess) ...")
-            proc = subprocess.run([args.mediapipe_python, str(helper), str(fp), str(op), str(args.repeats)],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-            if proc.returncode != 0 or not op.is_file():
-                tail = proc.stderr.strip().splitlines()[-3:]
-                result["mediapipe"] = {"error": f"mediapipe run failed (exit {proc.returncode}): {' | '.join(tail)}"}
-            else:
-                mpres = json.loads(op.read_text())
-                result["mediapipe"] = {"version": mpres.get("mediapipe_version")}
-                for name in ("lite", "full"):
-                    result["mediapipe"][name] = {"static": _stats(mpres[name]["static_ms"]),
-                                                 "tracking": _stats(mpres[name]["tracking_ms"])}
-                ratios = {}
-                for key, ours in result["ours"].items():
-                    m = result["mediapipe"][key.split("_")[0]]
-                    det, trk = ours["detection"]["total"]["median_ms"], ours["tracking"]["total"]["median_ms"]
-                    ratios[key] = {
-                        "detection_vs_static": round(det / m["static"]["median_ms"], 3) if det else None,
-                        "tracking_vs_tracking": round(trk / m["tracking"]["median_ms"], 3) if trk else None}
-                result["ratios"] = ratios
-                if "full_int8" in ratios:
-                    r = ratios["full_int8"]
-                    result["targets"] = {
-                        "tracking_full_int8_le_0.6x": r["tracking_vs_tracking"] is not None and r["tracking_vs_tracking"] <= 0.6,
-                        "detection_full_int8_le_1.0x": r["detection_vs_static"] is not None and r["detection_vs_static"] <= 1.0}
+        try:
+            server = _MediaPipeServer(args.mediapipe_python, frames)
+        except (OSError, RuntimeError) as exc:
+            mp_error = str(exc)
+    rec = {k: {"detection": {s: [] for s in STAGES + ("total",)}, "tracking": {s: [] for s in STAGES + ("total",)},
+               "hands": 0, "redetections": 0} for k in keys}
+    mp_rec = {name: {"static": [], "tracking": []} for name in ("lite", "full")}
+    # Rounds interleave every configuration and MediaPipe, so a change in the host's load hits all alike.
+    for rnd in range(args.rounds):
+        for k in keys:
+            det, trk = pipes[k]
+            rec[k]["hands"] += _ours_detection(det, frames, args.repeats, rec[k]["detection"])
+            rec[k]["redetections"] += _ours_tracking(trk, frames, args.repeats, rec[k]["tracking"])
+        if server is not None:
+            for c, name in ((0, "lite"), (1, "full")):
+                mp_rec[name]["static"] += server.run("static", c, args.repeats)
+                mp_rec[name]["tracking"] += server.run("tracking", c, args.repeats)
+        progress(f"round {rnd + 1}/{args.rounds} done")
+    for k in keys:
+        key = f"{k[0]}_{k[1]}"
+        r = rec[k]
+        n_det = len(r["detection"]["total"])
+        result["ours"][key] = {"detection": {s: _stats(v) for s, v in r["detection"].items()},
+                               "tracking": {s: _stats(v) for s, v in r["tracking"].items()},
+                               "hand_found_fraction": round(r["hands"] / max(1, n_det), 3),
+                               "tracking_redetections": r["redetections"]}
+    if server is not None:
+        server.close()
+        result["mediapipe"] = {"version": server.version,
+                               **{name: {m: _stats(v) for m, v in d.items()} for name, d in mp_rec.items()}}
+        ratios = {}
+        for key, ours in result["ours"].items():
+            m = result["mediapipe"][key.split("_")[0]]
+            det, trk = ours["detection"]["total"]["median_ms"], ours["tracking"]["total"]["median_ms"]
+            ratios[key] = {
+                "detection_vs_static": round(det / m["static"]["median_ms"], 3) if det else None,
+                "tracking_vs_tracking": round(trk / m["tracking"]["median_ms"], 3) if trk else None}
+        result["ratios"] = ratios
+        if "full_int8" in ratios:
+            r = ratios["full_int8"]
+            result["targets"] = {
+                "tracking_full_int8_le_0.6x_mediapipe_full_tracking":
+                    r["tracking_vs_tracking"] is not None and r["tracking_vs_tracking"] <= 0.6,
+                "detection_full_int8_le_1.0x_mediapipe_full_static":
+                    r["detection_vs_static"] is not None and r["detection_vs_static"] <= 1.0}
+    elif mp_error:
+        result["mediapipe"] = {"skipped": mp_error}
     if args.json:
         print(json.dumps(result, indent=1))
     else:

@@ -24,6 +24,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gil-load", type=int, default=0, metavar="N",
                         help="N pure-Python busy threads in the same process (worst-case GIL contention)")
     parser.add_argument("--config", default=None, help="HandPilot YAML config (vehicle and loop sections)")
+    parser.add_argument("--switch-interval-ms", type=float, default=None,
+                        help="set sys.setswitchinterval for this run (Python's default is 5 ms): how much "
+                             "of the jitter under load is GIL hand-over")
     parser.add_argument("--sim-in-process", action="store_true",
                         help="run the simulator in this process (default: its own process, so its work "
                              "does not compete with the link for the GIL)")
@@ -133,6 +136,10 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--duration-s: {args.duration_s} is out of range; allowed: 1..600 s")
     if not 0 <= args.gil_load <= 8:
         raise ConfigError(f"--gil-load: {args.gil_load} is out of range; allowed: 0..8")
+    if args.switch_interval_ms is not None:
+        if not 0.1 <= args.switch_interval_ms <= 100.0:
+            raise ConfigError(f"--switch-interval-ms: {args.switch_interval_ms} is out of range; allowed: 0.1..100")
+        sys.setswitchinterval(args.switch_interval_ms / 1000.0)
 
     sim = _SimHandle(TelloSimSettings.from_vehicle_config(
         app_cfg.vehicle, port=0, state_port=app_cfg.vehicle.tello.state_port, motor_spinup_s=0.3,
@@ -208,6 +215,7 @@ def main(args: argparse.Namespace) -> int:
     stats = interval_stats(times, 1.0 / rate_hz)
     report = {"bench": "tello-wire", "timestamps": "kernel SO_TIMESTAMPNS" if have_kernel else "simulator clock",
               "rc_rate_hz_setting": rate_hz, "loop_hz": loop_hz, "gil_load_threads": args.gil_load,
+              "switch_interval_ms": round(sys.getswitchinterval() * 1000.0, 3),
               "simulator": "in process" if args.sim_in_process else "own process",
               "duration_s": args.duration_s, **{k: round(v, 3) if isinstance(v, float) else v for k, v in stats.items()},
               "landed": "land_done" in events,

@@ -24,6 +24,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-photos", action="store_true",
                         help="do not run perception on the shared photos (training split and held-out evaluation)")
     parser.add_argument("--cache", type=Path, default=None, help="landmark cache folder (default: <models>/.cache/gestures)")
+    parser.add_argument("--perception-models", default="", metavar="DIR",
+                        help="folder holding mediapipe/*.onnx for the photo landmarks (default: the app's models folder)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -53,7 +55,8 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or (models_dir() / "gestures")
     opts = TrainOptions(out_dir=out, data_root=args.data, seed=args.seed, synth_per_class=args.synth_per_class,
                         hidden=hidden, max_iter=args.epochs, use_real=not args.no_real, use_photos=not args.no_photos,
-                        add_dirs=tuple(args.add), labels=tuple(labels), cache_dir=args.cache)
+                        add_dirs=tuple(args.add), labels=tuple(labels), cache_dir=args.cache,
+                        perception_models_dir=args.perception_models)
     try:
         res = train(opts, progress)
     except ValueError as exc:

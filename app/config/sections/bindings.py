@@ -9,8 +9,10 @@ one, in one of its `modes`. Profiles bundle the defaults of an input kind:
   pose must never stop the motors.
 - glove (the IMU glove vocabulary, issue 7; the recognizer emits combinations as one label
   "HF+LD"): LD/RD move left/right, UM/DM up/down, CF disarm, TU take off, OS arm, LF hover,
-  RS forced land, HF+LD forward, HF+RD backward, HF+UM turn left, HF+DM turn right.
+  RS forced land, HF+LD forward, HF+RD backward, HF+UM turn left, HF+DM turn right (also as the
+  two-label sequences HF → LD etc., for a recognizer that reports the half fist separately).
 - custom: the list in `custom` only.
+- auto (the default): glove when source.kind is glove, else rgbd.
 
 Rules checked at load time: known actions, no binding is a proper prefix of another that is live
 in a shared mode (it would be ambiguous when to fire), and an `emergency` binding needs at least
@@ -67,6 +69,10 @@ GLOVE_BINDINGS: tuple[Binding, ...] = (
     _b("LF", "hover", BOTH), _b("RS", "forced_land", BOTH),
     _b("HF+LD", "move_forward"), _b("HF+RD", "move_backward"),
     _b("HF+UM", "turn_left"), _b("HF+DM", "turn_right"),
+    # The same combinations when a recognizer reports the half fist as its own gesture first:
+    # HF then the direction within prefix_timeout_s (HF alone does nothing).
+    _b("HF LD", "move_forward"), _b("HF RD", "move_backward"),
+    _b("HF UM", "turn_left"), _b("HF DM", "turn_right"),
 )
 
 PROFILES = {"rgbd": RGBD_BINDINGS, "glove": GLOVE_BINDINGS}
@@ -74,8 +80,8 @@ PROFILES = {"rgbd": RGBD_BINDINGS, "glove": GLOVE_BINDINGS}
 
 @dataclass(frozen=True)
 class BindingsConfig:
-    profile: str = setting("rgbd", choices=("rgbd", "glove", "custom"),
-                           doc="binding set: rgbd camera vocabulary, glove vocabulary, or `custom`")
+    profile: str = setting("auto", choices=("auto", "rgbd", "glove", "custom"),
+                           doc="binding set: auto (glove for a glove source, else rgbd), rgbd, glove, or custom")
     custom: tuple[Binding, ...] = setting((), doc="the bindings when profile is custom")
     extra: tuple[Binding, ...] = setting((), doc="bindings added to the chosen profile")
     prefix_timeout_s: float = setting(2.0, unit="s", min=0.2, max=10.0,
@@ -89,14 +95,21 @@ class BindingsConfig:
     turn_angle_deg: float = setting(0.0, unit="deg", min=0.0, max=360.0,
                                     doc="if > 0, a discrete turn lasts angle / yaw rate instead of move_duration_s")
 
-    def resolved(self) -> tuple[Binding, ...]:
-        base = self.custom if self.profile == "custom" else PROFILES[self.profile]
+    def profile_for(self, source_kind: str = "") -> str:
+        if self.profile == "auto":
+            return "glove" if source_kind == "glove" else "rgbd"
+        return self.profile
+
+    def resolved(self, source_kind: str = "") -> tuple[Binding, ...]:
+        profile = self.profile_for(source_kind)
+        base = self.custom if profile == "custom" else PROFILES[profile]
         return tuple(base) + tuple(self.extra)
 
     def check(self) -> None:
         if self.profile == "custom" and not self.custom:
             raise ValueError("profile custom needs a non-empty `custom` list of bindings")
-        check_bindings(self.resolved())
+        for kind in ("glove", "") if self.profile == "auto" else ("",):
+            check_bindings(self.resolved(kind))
 
 
 def check_bindings(bindings: tuple[Binding, ...]) -> None:

@@ -39,6 +39,8 @@ class PerceptionConfig:
     depth_fallback: str = setting("invalid", choices=("invalid", "size_estimate"),
                                   doc="with a depth camera but no valid depth at the palm: report the depth invalid, "
                                       "or fall back to the hand-size estimate (flagged size_estimate)")
+    max_image_side_px: int = setting(4096, min=256, max=16384, unit="px",
+                                     doc="larger images are shrunk first (landmarks are still reported in original pixels)")
     assumed_hfov_deg: float = setting(60.0, min=20.0, max=170.0, unit="deg",
                                       doc="horizontal field of view assumed when a frame has no intrinsics")
 

@@ -27,8 +27,9 @@ class SafetyConfig:
     max_altitude_m: float = setting(10.0, unit="m", min=0.0, max=500.0, doc="geofence ceiling (0: off)")
     max_distance_m: float = setting(30.0, unit="m", min=0.0, max=5000.0,
                                     doc="geofence horizontal radius from the take-off point (0: off)")
-    takeoff_timeout_s: float = setting(10.0, unit="s", min=1.0, max=60.0,
-                                       doc="no takeoff_done / flying telemetry within this → land")
+    takeoff_timeout_s: float = setting(0.0, unit="s", min=0.0, max=600.0,
+                                       doc="no takeoff_done / flying telemetry within this → land; 0: auto, the "
+                                           "vehicle link's own take-off time-outs + 5 s (the link reports first)")
     allow_stop_motors: bool = setting(False, doc="required for any table entry set to stop_motors")
     emergency_stop_motors: bool = setting(False,
                                           doc="emergency_gesture stops the motors (needs allow_stop_motors) instead of landing")

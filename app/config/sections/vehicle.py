@@ -64,6 +64,8 @@ class TelloConfig:
                                         doc="loop dead (no poll()) this long while flying → the link lands by itself; "
                                             "kept well below the Tello's own 15 s auto-land")
     stop_on_hover: bool = setting(True, doc="send `stop` (besides rc 0 0 0 0) when hover starts while flying")
+    climb_to_takeoff_height: bool = setting(True, doc="after `takeoff` (the Tello stops at about 0.8 m), climb "
+                                                      "with `up` to vehicle.takeoff_height_m when 20 cm or more short")
     battery_low_pct: float = setting(20.0, unit="%", min=0.0, max=100.0, doc="battery_low event at or below this")
 
     def check(self) -> None:
@@ -90,8 +92,9 @@ class MavlinkConfig:
                                   "serial:DEVICE[:BAUD] or a bare /dev/... path")
     baud: int = setting(57600, unit="baud", min=1200, max=3000000,
                         doc="serial speed when the connection string names none")
-    flavour: str = setting("ardupilot", choices=("ardupilot", "px4", "auto"),
-                           doc="autopilot flavour; auto: take it from the vehicle's HEARTBEAT")
+    flavour: str = setting("auto", choices=("auto", "ardupilot", "px4"),
+                           doc="autopilot flavour; auto: from the vehicle's HEARTBEAT (autopilot 3 = ArduPilot, "
+                               "12 = PX4); naming one makes connect() refuse the other")
     system_id: int = setting(255, min=1, max=255,
                              doc="our MAVLink system id (ArduPilot counts GCS heartbeats only from SYSID_MYGCS, 255)")
     component_id: int = setting(190, min=1, max=255, doc="our MAVLink component id (190: mission planner / GCS)")

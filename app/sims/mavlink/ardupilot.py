@@ -155,7 +155,8 @@ class ArduPilotAutopilot(SimAutopilot):
             return "System not initialised"
         if self.mode in _NOT_ARMABLE:
             return "Mode not armable"
-        if now_s < 0.5 * self.o.warmup_s:
+        ready = self.o.prearm_ready_s if self.o.prearm_ready_s is not None else 0.5 * self.o.warmup_s
+        if now_s < ready:
             return "Gyros inconsistent"
         if self.mode in mm.ARDUCOPTER_NEEDS_POSITION and not self.estimate_ready(now_s):
             return "Need Position Estimate"
@@ -189,7 +190,8 @@ class ArduPilotAutopilot(SimAutopilot):
     def flavour_step(self, now_s: float) -> None:
         m = self.model
         # GUID_TIMEOUT: the last velocity is flown for 3 s, then the copter stops and holds.
-        if self.mode == "GUIDED" and self.setpoint_t_s is not None and now_s - self.setpoint_t_s > self.o.guided_timeout_s:
+        since_setpoint = None if self.setpoint_t_s is None else now_s - self.setpoint_t_s
+        if self.mode == "GUIDED" and since_setpoint is not None and since_setpoint > self.o.guided_timeout_s:
             if self.setpoint is not None:
                 self.setpoint = None
                 m.hover()

@@ -74,6 +74,7 @@ class SimAutopilot:
         self.setpoint: tuple[float, float, float, float] | None = None  # body vx, vy, vz_up, yaw deg/s
         self.setpoint_t_s: float | None = None
         self.setpoint_times: deque[float] = deque(maxlen=_SETPOINT_KEEP)
+        self.last_setpoint_msg: Any = None
         self.rtl_phase: str | None = None
         self.takeoff_at_s: float | None = None
         self.takeoff_height_m = 0.0
@@ -186,8 +187,10 @@ class SimAutopilot:
                                                      msg.get_srcComponent()))
 
     def _setpoint_msg(self, msg: Any, now_s: float) -> None:
+        self.last_setpoint_msg = msg
         mask = int(msg.type_mask)
-        if mask & _MASK_IGNORE_VELOCITY == _MASK_IGNORE_VELOCITY or mask & _MASK_IGNORE_POSITION != _MASK_IGNORE_POSITION:
+        no_velocity = mask & _MASK_IGNORE_VELOCITY == _MASK_IGNORE_VELOCITY
+        if no_velocity or mask & _MASK_IGNORE_POSITION != _MASK_IGNORE_POSITION:
             self.note(now_s, f"setpoint type_mask 0x{mask:04x} not flown (velocity targets only)")
             return
         vals = (msg.vx, msg.vy, msg.vz, msg.yaw_rate)

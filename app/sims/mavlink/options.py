@@ -24,6 +24,10 @@ class SimOptions:
     # ~42 s (ArduCopter, GPS lock + EKF) and ~4.2 s (PX4 SIH); the default ArduPilot value is shorter
     # so demos do not wait (use --warmup 42 for the real figure).
     warmup_s: float = 15.0
+    # Other pre-arm checks (ArduPilot "Gyros inconsistent", PX4 "system health") pass at this time;
+    # None: ArduPilot at half the warm-up (as in SITL), PX4 with the estimator. Set it beyond the
+    # warm-up to refuse arming although the position estimate is already good.
+    prearm_ready_s: float | None = None
     # ArduPilot GUID_TIMEOUT: GUIDED velocity is flown this long after the last setpoint, then stops.
     guided_timeout_s: float = 3.0
     # PX4 COM_OF_LOSS_T plus the observed detection delay (failsafe 1.12 s after the last setpoint).

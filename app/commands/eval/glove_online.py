@@ -1,0 +1,41 @@
+"""`handpilot eval glove-online DATA_DIR --json`: continuous streams through the whole recognizer."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "glove-online"
+HELP = "evaluate the online glove recognizer on continuous streams built from a dataset folder and print JSON"
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("data_dir", type=Path, help="folder in the lu2023 layout")
+    parser.add_argument("--model", type=Path, default=None, help="glove model folder (default: <models>/glove)")
+    parser.add_argument("--seed", type=int, default=7, help="seed of the recordings' random order")
+    parser.add_argument("--config", type=Path, default=None, help="YAML config (glove section: thresholds, window)")
+    parser.add_argument("--max-streams", type=int, default=None, help="only the first N session streams")
+    parser.add_argument("--json", action="store_true", help="print the JSON result only")
+
+
+def main(args: argparse.Namespace) -> int:
+    import sys
+    import time
+
+    from app.config import load_config
+    from app.errors import HandPilotError
+    from app.glove.evaluation import dumps, evaluate_online
+
+    t0 = time.perf_counter()
+
+    def progress(msg: str) -> None:
+        print(f"[{time.perf_counter() - t0:7.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    cfg = load_config(args.config)
+    try:
+        res = evaluate_online(args.data_dir, model_dir=args.model, seed=args.seed, cfg=cfg, progress=progress,
+                              max_streams=args.max_streams)
+    except FileNotFoundError as exc:
+        raise HandPilotError(str(exc)) from exc
+    print(dumps(res))
+    return 0

@@ -1,0 +1,135 @@
+"""`handpilot run`: fly live: the configured source, stages and vehicle at the control rate."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from typing import Any
+
+NAME = "run"
+HELP = "fly live from the configured input (RealSense, webcam, glove or a trace at live speed)"
+
+log = logging.getLogger(__name__)
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    from app.commands.replay import add_vehicle_args
+
+    parser.add_argument("--config", metavar="FILE", help="YAML configuration (defaults otherwise)")
+    parser.add_argument("--source", choices=("realsense", "webcam", "glove", "trace"),
+                        help="input kind (default: source.kind of the config)")
+    parser.add_argument("--trace", metavar="FILE", help="with --source trace: the trace or session log to play")
+    add_vehicle_args(parser)
+    parser.add_argument("--record", metavar="FILE.mcap", help="write a session log of this run")
+    parser.add_argument("--max-duration", metavar="S", type=float,
+                        help="close the input after this many seconds (the vehicle then hovers and lands as on "
+                             "Ctrl-C) and end once it is down")
+    parser.add_argument("--report", metavar="FILE.json", help="write the run's report (replay format) at the end")
+
+
+def build_config(args: argparse.Namespace) -> Any:
+    from app.commands.replay import apply_vehicle_args
+    from app.config import config_from_dict, config_to_dict, load_config
+
+    cfg = apply_vehicle_args(load_config(args.config), args)
+    if args.source or args.trace:
+        data = config_to_dict(cfg)
+        if args.source:
+            data["source"]["kind"] = args.source
+        if args.trace:
+            data["source"]["trace_path"] = args.trace
+        cfg = config_from_dict(data)
+    return cfg
+
+
+class _StoppableSource:
+    """Ends the input on request (Ctrl-C, SIGTERM) exactly as an unplugged camera would, so the
+    flight controller's own rules bring the vehicle down: hover at once, land after
+    safety.land_after_s. The loop then ends once the vehicle is on the ground."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.kind = inner.kind
+        self.description = getattr(inner, "description", "")
+        self._stopped = threading.Event()
+
+    def stop(self) -> None:
+        self._stopped.set()
+
+    def open(self, start_s: float = 0.0) -> None:
+        self.inner.open(start_s)
+
+    def poll(self, now_s: float) -> list[Any]:
+        return [] if self._stopped.is_set() else self.inner.poll(now_s)
+
+    @property
+    def finished(self) -> bool:
+        return self._stopped.is_set() or self.inner.finished
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def run_live(cfg: Any, record_path: str | None = None, max_duration_s: float | None = None,
+             report_path: str | None = None) -> int:
+    from app.clock import MonotonicClock
+    from app.loop import ControlLoop
+    from app.replay import ReportCollector, write_report
+    from app.wiring import build_live_source, build_stages, build_vehicle_for, recorder_for
+
+    clock = MonotonicClock()
+    source = _StoppableSource(build_live_source(cfg, clock))
+    stages = build_stages(cfg, source.kind)
+    vehicle = build_vehicle_for(cfg, clock)
+    collector = ReportCollector(keep_commands=report_path is not None, keep_events=report_path is not None)
+    observers: list[Any] = [collector]
+    if record_path:
+        observers.append(recorder_for(record_path, cfg, source, live=True))
+    loop = ControlLoop(source, stages, vehicle, clock, rate_hz=cfg.loop.control_rate_hz,
+                       lag_window_steps=cfg.loop.lag_window_steps, lag_budget_fraction=cfg.loop.lag_budget_fraction,
+                       land_after_s=cfg.safety.land_after_s, tail_s=cfg.safety.land_after_s + 20.0,
+                       observers=observers)
+    presses = {"n": 0}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        presses["n"] += 1
+        if presses["n"] == 1:
+            print("\nhandpilot: stopping: input closed, the vehicle hovers, then lands "
+                  f"(within {cfg.safety.land_after_s:.0f} s); press Ctrl-C again to stop waiting", file=sys.stderr)
+            source.stop()
+        else:
+            loop.request_stop()
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+    print(f"handpilot: {source.description} → {cfg.vehicle.kind} vehicle at {cfg.loop.control_rate_hz:g} Hz"
+          + (f", recording to {record_path}" if record_path else ""), file=sys.stderr)
+    if max_duration_s is not None:
+        from app.loop import LoopObserver
+
+        class _Timer(LoopObserver):
+            t0: float | None = None
+
+            def on_step(self, h: Any) -> None:
+                self.t0 = h.t_s if self.t0 is None else self.t0
+                if h.t_s - self.t0 >= max_duration_s:
+                    source.stop()
+
+        loop.add_observer(_Timer())
+    loop.run()
+    rep = collector.report(loop.rate.stats_ms())
+    if report_path:
+        write_report(rep, report_path)
+    v = rep["vehicle"]
+    print(f"handpilot: done: {rep['frames']} input frames, {rep['duration_s']:.1f} s, took off: {v['took_off']}, "
+          f"final state {v['final_state']}, step p99 {rep['timing']['step_p99_ms']:.1f} ms", file=sys.stderr)
+    return 0
+
+
+def main(args: argparse.Namespace) -> int:
+    cfg = build_config(args)
+    return run_live(cfg, args.record, args.max_duration, args.report)

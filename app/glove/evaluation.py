@@ -1,0 +1,288 @@
+"""Offline (windows) and online (continuous streams) evaluation of the glove cascade.
+
+Offline, per protocol (loso / within / xsess, see training.folds): for every fold the cascade is
+trained on the training recordings and scored on the test ones — or, with a model folder, the
+given models are scored on all recordings as they are (no retraining).
+- recognition_accuracy: the recognition model on the gesture windows (window from the first
+  threshold crossing, as the segmenter opens it);
+- detection_balanced_accuracy: the detection model, gesture windows against non-gesture windows
+  (each rest recording's energy peak and a random position), mean of the two recalls;
+- window_latency_ms: wall time of features + both ONNX models for one window (1 thread).
+
+Online: streams built per (subject, session) by concatenating that session's recordings — a rest
+recording first (the start-up calibration sees it), then the gesture and remaining rest recordings
+in a seeded random order — decoded from the raw bytes and pushed sample by sample through the
+full recognizer (calibration, filter, segmenter, cascade; the HF grammar is off so every gesture is
+scored as itself). A gesture counts as recognised when an accepted window starts within
+[−0.25 s, +0.5 s] of its onset and has its label.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from app.glove.features import window_features
+from app.glove.segmentation import SegmenterParams, first_onset, motion_energy
+from firmware_host.dataset import GESTURE_NAMES, REST_CLASS, Recording, list_recordings, load_recording
+
+ProgressFn = Callable[[str], None]
+
+
+def load_dataset(data_dir: Path, progress: ProgressFn | None = None) -> list[Recording]:
+    infos = list_recordings(Path(data_dir))
+    if not infos:
+        raise FileNotFoundError(f"{data_dir}: no glove recordings")
+    recs = []
+    for i, info in enumerate(infos):
+        recs.append(load_recording(info))
+        if progress and (i + 1) % 250 == 0:
+            progress(f"decoded {i + 1}/{len(infos)} recordings")
+    return recs
+
+
+def _confusion(y_true: np.ndarray, y_pred: np.ndarray, n: int = 10) -> np.ndarray:
+    m = np.zeros((n, n), dtype=np.int64)
+    for t, p in zip(y_true, y_pred):
+        m[int(t), int(p)] += 1
+    return m
+
+
+def _latency(cascade, data, params: SegmenterParams, n: int = 300) -> tuple[float, float]:
+    """ms per window: features + detection + recognition, on real windows."""
+    from app.glove.segmentation import window_start
+    from app.glove.windows import bandpass_batch
+
+    idx = np.flatnonzero(data.label != REST_CLASS)[:: max(1, int(np.sum(data.label != REST_CLASS)) // n)][:n]
+    G = data.gyro_deg_s[idx]
+    A = data.accel_g[idx]
+    B = bandpass_batch(G)
+    W = params.window_frames
+    times = []
+    for j in range(len(idx)):
+        e = motion_energy(G[j])
+        o = first_onset(e, params.threshold_deg_s) or 0
+        s = window_start(o, len(G[j]), params.pre_frames, W)
+        g, a, b = G[j, s:s + W].copy(), A[j, s:s + W].copy(), B[j, s:s + W].copy()
+        t0 = time.perf_counter()
+        cascade.classify(window_features(g, a, b))
+        times.append((time.perf_counter() - t0) * 1000.0)
+    times = np.asarray(times[5:] if len(times) > 10 else times)  # skip the first (warm-up) runs
+    return float(np.percentile(times, 50)), float(np.percentile(times, 99))
+
+
+def evaluate_offline(data_dir: Path, protocol: str = "loso", model_dir: Path | None = None,
+                     progress: ProgressFn | None = None, params: SegmenterParams | None = None) -> dict:
+    from app.glove.cascade import GloveCascade
+    from app.glove.training import (DEFAULT_SCALES, balanced_accuracy, compute_features, export_onnx,
+                                    fit_cascade, folds, write_manifest)
+    from app.glove.windows import to_arrays
+
+    params = params or SegmenterParams()
+    recs = load_dataset(data_dir, progress)
+    data = to_arrays(recs)
+    gest = data.label != REST_CLASS
+    rest = ~gest
+    scales = (1.0,) if model_dir is not None else DEFAULT_SCALES
+    fs = compute_features(data, params, scales, progress)
+    X1 = fs.by_scale[1.0]
+    rec_pred = np.full(len(data.label), -1)
+    det_pos = np.zeros(len(data.label))   # P(gesture) on the onset / peak window
+    det_rand = np.zeros(len(data.label))  # P(gesture) on the random window (rest recordings)
+    if model_dir is not None:
+        cascade = GloveCascade(model_dir)
+        pg, pr = cascade.probabilities(X1)
+        pg2, _ = cascade.probabilities(fs.rest_random)
+        rec_pred[:] = pr.argmax(1)
+        det_pos[:], det_rand[:] = pg, pg2
+        fold_names = ["given model"]
+        thr = cascade.detection_threshold
+    else:
+        import tempfile
+
+        fold_list = folds(data, protocol)
+        fold_names = [f[0] for f in fold_list]
+        cascade = None
+        for k, (name, tr, te) in enumerate(fold_list):
+            if progress:
+                progress(f"fold {k + 1}/{len(fold_list)} ({name}): training on {len(tr)} recordings")
+            det, rec = fit_cascade(fs, tr)
+            rec_pred[te] = rec.predict(X1[te])
+            det_pos[te] = det.predict_proba(X1[te])[:, 1]
+            det_rand[te] = det.predict_proba(fs.rest_random[te])[:, 1]
+            if cascade is None:  # latency is measured on the first fold's exported models
+                tmp = Path(tempfile.mkdtemp(prefix="handpilot-glove-eval-"))
+                export_onnx(det, X1.shape[1], tmp / "detection.onnx")
+                export_onnx(rec, X1.shape[1], tmp / "recognition.onnx")
+                write_manifest(tmp, params, {})
+                cascade = GloveCascade(tmp)
+        thr = 0.5
+    y_g = data.label[gest]
+    rec_ok = rec_pred[gest] == y_g
+    det_true = np.concatenate([np.ones(int(gest.sum())), np.zeros(2 * int(rest.sum()))])
+    det_score = np.concatenate([det_pos[gest], det_pos[rest], det_rand[rest]])
+    det_acc = balanced_accuracy(det_true.astype(int), (det_score >= thr).astype(int))
+    per_subject = {}
+    for s in np.unique(data.subject):
+        m = data.subject == s
+        gm = m & gest
+        rm = m & rest
+        dt = np.concatenate([np.ones(int(gm.sum())), np.zeros(2 * int(rm.sum()))]).astype(int)
+        ds = np.concatenate([det_pos[gm], det_pos[rm], det_rand[rm]])
+        per_subject[f"S{s}"] = {"recognition_accuracy": round(float(np.mean(rec_pred[gm] == data.label[gm])), 4),
+                                "detection_balanced_accuracy": round(balanced_accuracy(dt, (ds >= thr).astype(int)), 4),
+                                "n_gestures": int(gm.sum()), "n_rest": int(rm.sum())}
+    conf = _confusion(y_g, rec_pred[gest])
+    p50, p99 = _latency(cascade, data, params)
+    return {
+        "protocol": protocol if model_dir is None else f"given-model ({model_dir})",
+        "folds": fold_names,
+        "n_recordings": int(len(data.label)), "n_gestures": int(gest.sum()), "n_rest": int(rest.sum()),
+        "subjects": [int(s) for s in np.unique(data.subject)],
+        "detection_balanced_accuracy": round(det_acc, 4),
+        "recognition_accuracy": round(float(rec_ok.mean()), 4),
+        "cascade_accuracy": round(float(np.mean(rec_ok & (det_pos[gest] >= thr))), 4),
+        "per_subject": per_subject,
+        "confusion": {"labels": list(GESTURE_NAMES), "matrix": conf.tolist()},
+        "window_latency_ms_p50": round(p50, 4),
+        "window_latency_ms_p99": round(p99, 4),
+    }
+
+
+# ------------------------------------------------------------------------------- online streams
+
+@dataclass(frozen=True)
+class StreamTruth:
+    onset_t_s: float
+    label: str
+
+
+def _session_streams(recs: list[Recording], seed: int) -> list[list[Recording]]:
+    rng = np.random.default_rng(seed)
+    by: dict[tuple[int, int], list[Recording]] = {}
+    for r in recs:
+        by.setdefault((r.info.subject, r.info.session), []).append(r)
+    streams = []
+    for key in sorted(by):
+        rs = by[key]
+        rests = [r for r in rs if r.info.label == REST_CLASS]
+        gests = [r for r in rs if r.info.label != REST_CLASS]
+        if not rests:
+            continue
+        first, others = rests[0], rests[1:] + gests
+        order = rng.permutation(len(others))
+        streams.append([first] + [others[i] for i in order])
+    return streams
+
+
+def evaluate_online(data_dir: Path, model_dir: Path | None = None, seed: int = 7, cfg=None,
+                    progress: ProgressFn | None = None, max_streams: int | None = None) -> dict:
+    from app.config import config_from_dict
+    from app.glove.recognizer import build_glove_recognizer
+    from app.glove.windows import session_offsets
+    from app.messages import GloveSample
+    from firmware_host.protocol import words_to_physical
+
+    cfg = cfg or config_from_dict({})
+    recs = load_dataset(data_dir, progress)
+    offs = session_offsets(recs)
+    streams = _session_streams(recs, seed)
+    if max_streams is not None:
+        streams = streams[:max_streams]
+    rate = cfg.glove.rate_hz
+    thr = cfg.glove.threshold_deg_s
+    n_total = correct = missed = wrong = false_trig = 0
+    latencies, compute_ms = [], []
+    per_stream = []
+    for si, stream in enumerate(streams):
+        rec = build_glove_recognizer(cfg, combine=False, model_dir=model_dir)
+        truth: list[StreamTruth] = []
+        t_index = 0
+        emitted: list[tuple[float, str]] = []
+        for r in stream:
+            a, g = words_to_physical(r.words)
+            if r.info.label != REST_CLASS:
+                key = (r.info.subject, r.info.session)
+                o = first_onset(motion_energy(g - offs[key]), thr)
+                if o is not None:
+                    truth.append(StreamTruth((t_index + o) / rate, GESTURE_NAMES[r.info.label]))
+            for i in range(len(g)):
+                t = (t_index + i) / rate
+                t0 = time.perf_counter()
+                evs = rec.push(GloveSample(t_s=t, counter=int(r.counters[i]), accel_g=a[i], gyro_deg_s=g[i]))
+                if evs:
+                    compute_ms.append((time.perf_counter() - t0) * 1000.0)
+                    emitted.extend((e.t_s, e.label) for e in evs)
+            t_index += len(g)
+        accepted = [d for d in rec.decisions if d.accepted]
+        used = set()
+        s_correct = 0
+        for tr in truth:
+            match = None
+            for j, d in enumerate(accepted):
+                if j not in used and -0.25 <= d.onset_t_s - tr.onset_t_s <= 0.5:
+                    match = j
+                    break
+            n_total += 1
+            if match is None:
+                missed += 1
+                continue
+            used.add(match)
+            if accepted[match].label == tr.label:
+                correct += 1
+                s_correct += 1
+                latencies.append((accepted[match].t_s - tr.onset_t_s) * 1000.0)
+            else:
+                wrong += 1
+        false_trig += len(accepted) - len(used)
+        per_stream.append({"subject": stream[0].info.subject, "session": stream[0].info.session,
+                           "gestures": len(truth), "correct": s_correct,
+                           "calibrated": rec.calibrated})
+        if progress:
+            progress(f"stream {si + 1}/{len(streams)} S{stream[0].info.subject} session{stream[0].info.session}: "
+                     f"{s_correct}/{len(truth)} correct")
+    return {
+        "online_accuracy": round(correct / n_total, 4) if n_total else 0.0,
+        "gestures": n_total, "correct": correct, "wrong_label": wrong,
+        "missed": missed, "false_triggers": false_trig,
+        "latency_ms_p50": round(float(np.percentile(latencies, 50)), 2) if latencies else None,
+        "latency_definition": "stream time from the gesture's motion onset to its event (window length bound)",
+        "compute_ms_p50": round(float(np.percentile(compute_ms, 50)), 4) if compute_ms else None,
+        "seed": seed, "streams": per_stream,
+    }
+
+
+def save_confusion_png(result: dict, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = result["confusion"]["labels"]
+    m = np.asarray(result["confusion"]["matrix"], dtype=float)
+    norm = m / np.maximum(m.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=110)
+    im = ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
+    for i in range(len(labels)):
+        for j in range(len(labels)):
+            if m[i, j]:
+                ax.text(j, i, int(m[i, j]), ha="center", va="center", fontsize=7,
+                        color="white" if norm[i, j] > 0.6 else "black")
+    ax.set_xticks(range(len(labels)), labels)
+    ax.set_yticks(range(len(labels)), labels)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true")
+    ax.set_title(title, fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def dumps(result: dict) -> str:
+    return json.dumps(result, indent=2, sort_keys=False)

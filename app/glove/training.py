@@ -1,0 +1,193 @@
+"""Training and cross-validation of the glove cascade (needs the `train` extras: scikit-learn,
+skl2onnx, onnx). Deterministic: fixed seeds, single-threaded estimators, sorted file order.
+
+Recognition: standardised features → multinomial logistic regression, trained on the onset
+windows of the 10 gestures at several time scales (0.7–1.4). The scales stand for operators who
+move faster or slower and for gloves that sample at other rates (the dataset's U-format subjects
+look sampled near 110 Hz, not 200 Hz: FORMAT.md §2); without them the leave-one-subject-out
+accuracy of a U-format subject drops from ~96 % to ~81 %.
+
+Detection: standardised features → logistic regression, gesture windows against non-gesture
+windows (the rest recordings' energy peaks and random positions, and the still tail after each
+gesture), class-balanced.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from app.glove.features import FEATURE_VERSION, feature_length
+from app.glove.segmentation import SegmenterParams
+from app.glove.windows import DatasetArrays, window_features_batch
+from firmware_host.dataset import GESTURE_NAMES, REST_CLASS
+
+ProgressFn = Callable[[str], None]
+DEFAULT_SCALES: tuple[float, ...] = (1.0, 0.7, 0.85, 1.2, 1.4)
+SEED = 20231
+
+
+@dataclass(frozen=True, eq=False)
+class FeatureSet:
+    """Features of every recording: onset windows at each time scale + extra negative windows."""
+
+    by_scale: dict[float, np.ndarray]   # scale → (N, F)
+    rest_random: np.ndarray             # (N, F) random-position windows (used for rest recordings)
+    triggered: np.ndarray               # (N,) threshold crossed at scale 1
+    data: DatasetArrays
+
+
+def compute_features(data: DatasetArrays, params: SegmenterParams, scales: Sequence[float] = DEFAULT_SCALES,
+                     progress: ProgressFn | None = None) -> FeatureSet:
+    by = {}
+    trig = None
+    for k in scales:
+        if progress:
+            progress(f"glove features: time scale {k:g} ({len(data.label)} recordings)")
+        X, t = window_features_batch(data, params, scale=float(k))
+        by[float(k)] = X
+        if float(k) == 1.0:
+            trig = t
+    if 1.0 not in by:
+        by[1.0], trig = window_features_batch(data, params, scale=1.0)
+    if progress:
+        progress("glove features: random non-gesture windows")
+    rng = np.random.default_rng(SEED)
+    rest_random, _ = window_features_batch(data, params, rest_mode="random", rng=rng)
+    return FeatureSet(by, rest_random, trig, data)
+
+
+def _recognizer_estimator(seed: int):
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    return make_pipeline(StandardScaler(), LogisticRegression(C=0.05, max_iter=3000, random_state=seed))
+
+
+def _detector_estimator(seed: int):
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    return make_pipeline(StandardScaler(), LogisticRegression(C=0.1, max_iter=3000, class_weight="balanced",
+                                                              random_state=seed))
+
+
+def training_sets(fs: FeatureSet, idx: np.ndarray, scales: Sequence[float] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(X_rec, y_rec, X_det, y_det) from the recordings `idx` (indices into the data)."""
+    lab = fs.data.label
+    scales = list(scales) if scales is not None else sorted(fs.by_scale)
+    g = idx[lab[idx] != REST_CLASS]
+    r = idx[lab[idx] == REST_CLASS]
+    X_rec = np.vstack([fs.by_scale[k][g] for k in scales])
+    y_rec = np.concatenate([lab[g]] * len(scales))
+    X_neg = np.vstack([fs.by_scale[1.0][r], fs.rest_random[r]] + [fs.by_scale[k][r] for k in scales if k != 1.0])
+    X_det = np.vstack([X_rec, X_neg])
+    y_det = np.concatenate([np.ones(len(X_rec), dtype=np.int64), np.zeros(len(X_neg), dtype=np.int64)])
+    return X_rec, y_rec, X_det, y_det
+
+
+def fit_cascade(fs: FeatureSet, idx: np.ndarray, seed: int = SEED):
+    X_rec, y_rec, X_det, y_det = training_sets(fs, idx)
+    rec = _recognizer_estimator(seed).fit(X_rec, y_rec)
+    det = _detector_estimator(seed).fit(X_det, y_det)
+    return det, rec
+
+
+def folds(data: DatasetArrays, protocol: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, train idx, test idx) per fold.
+
+    loso: leave one subject out. xsess: leave one session number out (all subjects), so no
+    sitting is in both train and test. within: within subjects, trials split 5-fold (every subject
+    and session in both train and test, different repetitions)."""
+    n = len(data.label)
+    all_idx = np.arange(n)
+    out = []
+    if protocol == "loso":
+        for s in np.unique(data.subject):
+            out.append((f"S{s}", all_idx[data.subject != s], all_idx[data.subject == s]))
+    elif protocol == "xsess":
+        for m in np.unique(data.session):
+            out.append((f"session{m}", all_idx[data.session != m], all_idx[data.session == m]))
+    elif protocol == "within":
+        for f in range(5):
+            te = (data.trial % 5) == f
+            out.append((f"trials%5=={f}", all_idx[~te], all_idx[te]))
+    else:
+        raise ValueError(f"unknown protocol {protocol!r}; use loso, within or xsess")
+    return out
+
+
+def balanced_accuracy(y_true: np.ndarray, y_pred: np.ndarray) -> float:
+    accs = [float(np.mean(y_pred[y_true == c] == c)) for c in np.unique(y_true)]
+    return float(np.mean(accs)) if accs else float("nan")
+
+
+def export_onnx(model, n_features: int, path: Path) -> None:
+    from skl2onnx import convert_sklearn
+    from skl2onnx.common.data_types import FloatTensorType
+
+    onx = convert_sklearn(model, initial_types=[("features", FloatTensorType([None, n_features]))],
+                          options={id(model): {"zipmap": False}}, target_opset=17)
+    # fixed producer metadata so the file bytes depend only on the weights
+    onx.producer_version = ""
+    onx.doc_string = ""
+    path.write_bytes(onx.SerializeToString())
+
+
+def write_manifest(model_dir: Path, params: SegmenterParams, extra: dict) -> dict:
+    from app.glove.cascade import MANIFEST, sha256_file
+
+    man = {
+        "feature_version": FEATURE_VERSION,
+        "n_features": feature_length(),
+        "classes": list(GESTURE_NAMES),
+        "files": {"detection": "detection.onnx", "recognition": "recognition.onnx",
+                  "motion_templates": "motion_templates.npz"},
+        "sha256": {"detection": sha256_file(model_dir / "detection.onnx"),
+                   "recognition": sha256_file(model_dir / "recognition.onnx")},
+        "detection_threshold": 0.5,
+        "segmenter": {"threshold_deg_s": params.threshold_deg_s, "release_deg_s": params.release_deg_s,
+                      "min_interval_s": params.min_interval_s, "pre_frames": params.pre_frames,
+                      "window_frames": params.window_frames},
+    }
+    man.update(extra)
+    (model_dir / MANIFEST).write_text(json.dumps(man, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    return man
+
+
+def motion_templates(data: DatasetArrays, params: SegmenterParams, rest_mask_subjects: Sequence[int] | None = None):
+    """Per-class mean onset-aligned trajectories (derived statistics for the emulator)."""
+    from app.glove.segmentation import first_onset, motion_energy, window_start
+    from firmware_host.emulator import MotionTemplates
+
+    W = params.window_frames
+    names = list(GESTURE_NAMES)
+    G = np.zeros((len(names), W, 6, 3))
+    A = np.zeros((len(names), W, 6, 3))
+    use = np.ones(len(data.label), dtype=bool) if rest_mask_subjects is None else np.isin(data.subject, rest_mask_subjects)
+    for c in range(len(names)):
+        idx = np.flatnonzero(use & (data.label == c))
+        gs, as_ = [], []
+        for i in idx:
+            n = int(data.n_frames[i])
+            e = motion_energy(data.gyro_deg_s[i, :n])
+            o = first_onset(e, params.threshold_deg_s)
+            if o is None:
+                continue
+            s = window_start(o, n, params.pre_frames, W)
+            if o - s != params.pre_frames:
+                continue  # keep only windows with the exact onset alignment
+            gs.append(data.gyro_deg_s[i, s:s + W])
+            as_.append(data.accel_g[i, s:s + W])
+        G[c] = np.mean(gs, axis=0)
+        A[c] = np.mean(as_, axis=0)
+    rest = data.accel_g[use & (data.label == REST_CLASS)]
+    rest_acc = np.mean(rest[:, :100].reshape(-1, 6, 3), axis=0)
+    return MotionTemplates(tuple(names), G, A, rest_acc, params.pre_frames)

@@ -1,0 +1,154 @@
+"""Losing the link, stalling the loop, and real autopilot bytes: MavlinkVehicle over loopback."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import pytest
+
+from app.messages import CommandKind
+from tests.conftest import require_data
+from tests.protocol.mavlink_peer import Loop, make_vehicle, start_sim
+
+
+@pytest.fixture
+def airborne(request):
+    made = []
+
+    def make(flavour, **sim_kw):
+        sim = start_sim(flavour, time_scale=2.0, **sim_kw)
+        loop = Loop(make_vehicle(sim, flavour)).connect()
+        made.append((sim, loop))
+        loop.send(CommandKind.TAKEOFF)
+        loop.fly(CommandKind.HOVER)
+        loop.run_until("takeoff_done", 20)
+        return sim, loop
+
+    yield make
+    for sim, loop in made:
+        loop.v.close()
+        sim.stop()
+        assert sim.error is None, f"simulator thread died: {sim.error!r}"
+
+
+@pytest.mark.parametrize("flavour,failsafe_mode", [("ardupilot", "RTL"), ("px4", "AUTO_LOITER")])
+def test_link_loss_mid_flight_is_reported_and_the_vehicle_fails_safe(airborne, flavour, failsafe_mode):
+    # GCS failsafe on (ArduPilot FS_GCS_ENABLE, PX4 NAV_DLL_ACT 2), PX4's 10 s shortened to 3 s.
+    sim, loop = airborne(flavour, gcs_failsafe=True, rtl_altitude_m=0.0,
+                         **({"gcs_timeout_s": 3.0} if flavour == "px4" else {}))
+    n = len(loop.events)
+    sim.block_link(True)  # the radio goes: nothing passes either way
+    lost = loop.run_until("link_lost", 4, after=n)
+    assert lost.detail["silence_s"] > 1.5
+    assert not loop.v.telemetry().link_ok
+    ok = loop.run_until("link_lost", 0.1, after=n)  # still one event only, however long it lasts
+    loop.run(1.2)
+    assert loop.types()[n:].count("link_lost") == 1 and ok is lost
+    assert sim.snapshot()["mode"] == failsafe_mode  # the autopilot's own failsafe took over
+    sim.block_link(False)
+    restored = loop.run_until("link_restored", 4, after=n)
+    assert restored.detail["outage_s"] > 2.0
+    fs = loop.run_until("failsafe", 3, after=n)  # we notice we are no longer in control
+    assert fs.detail["mode"] in (failsafe_mode, "AUTO_RTL")
+    assert loop.v.telemetry().link_ok
+    loop.command = None
+    m = len(loop.events)
+    loop.send(CommandKind.LAND)
+    loop.run_until("land_done", 25, after=m)
+    assert not sim.snapshot()["armed"]
+
+
+@pytest.mark.parametrize("flavour,stall_s", [("ardupilot", 3.0), ("px4", 1.2)])
+def test_loop_stall_stops_heartbeat_and_setpoints_and_the_autopilot_takes_over(airborne, flavour, stall_s):
+    # Simulated time runs at x2: ArduPilot needs 5.1 s for its GCS failsafe, PX4 1.12 s for offboard loss.
+    sim, loop = airborne(flavour, gcs_failsafe=(flavour == "ardupilot"), rtl_altitude_m=0.0)
+    loop.fly(vx_m_s=0.5)
+    loop.run(0.5)
+    stall_sim_t = sim.sim_time_s()
+    stall_wall = time.monotonic()
+    time.sleep(stall_s)  # the loop is stuck: no send(), no poll()
+    snap = sim.snapshot()
+    # Nothing came from us while stuck: the heartbeat is tied to poll(), not to a thread.
+    assert sim.call(lambda ap: ap.gcs_hb_t_s) <= stall_sim_t + 0.05
+    assert not [t for t in sim.setpoint_arrivals() if t > stall_wall + 0.05]
+    if flavour == "ardupilot":
+        assert snap["mode"] == "RTL" and "GCS Failsafe" in snap["texts"]  # 5.1 s (sim) without heartbeat
+        notes = sim.call(lambda ap: [t for _, t in ap.log])
+        assert "guided timeout: stopping" in notes  # 3 s after the last setpoint it stopped first
+    else:
+        assert snap["mode"] == "POSCTL" and snap["failsafe"] == "offboard_loss"  # 1.12 s without setpoints
+    n = len(loop.events)
+    fs = loop.run_until("failsafe", 3, after=n)  # back alive: the link sees it lost control
+    assert fs.detail["mode"] == snap["mode"]
+    done = loop.run_until("land_done", 25, after=n)  # the autopilot lands it by itself
+    assert done.detail["via"] == "vehicle"
+    assert not sim.snapshot()["armed"]
+
+
+def test_real_px4_bytes_are_decoded_and_unknown_messages_survived():
+    """Replay the real PX4 SIH telemetry (with its EVENT 410 / 411 packets) to the link over UDP."""
+    from pymavlink import mavutil
+
+    path = require_data("mavlink", "real-sitl", "px4_03_flight_offboard_bodyvel_land.tlog")
+    log = mavutil.mavlink_connection(str(path))
+    packets = []
+    while True:
+        msg = log.recv_match()
+        if msg is None:
+            break
+        if msg.get_srcSystem() == 255:
+            continue  # the recording GCS's own packets
+        packets.append((msg._timestamp, bytes(msg.get_msgbuf())))
+    log.close()
+    t0 = packets[0][0]
+    packets = [(t - t0, b) for t, b in packets if t - t0 < 75.0]  # boot, offboard climb, flight
+    speedup = 25.0
+    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    server.bind(("127.0.0.1", 0))
+    stop = threading.Event()
+
+    def peer():
+        # Wait for the link's first packet (udpout: it speaks first), then play the log at speed.
+        server.settimeout(5.0)
+        _, addr = server.recvfrom(2048)
+        start = time.monotonic()
+        for t, pkt in packets:
+            if stop.is_set():
+                return
+            delay = start + t / speedup - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            server.sendto(pkt, addr)
+
+    th = threading.Thread(target=peer, daemon=True)
+    th.start()
+    from tests.protocol.mavlink_peer import make_vehicle as _mv
+
+    class _Port:
+        port = server.getsockname()[1]
+
+    loop = Loop(_mv(_Port, "px4", link_timeout_s=4.5))
+    try:
+        loop.connect()
+        max_alt = 0.0
+        end = time.monotonic() + 75.0 / speedup + 1.0
+        while time.monotonic() < end:
+            loop.tick()
+            alt = loop.v.telemetry().altitude_m
+            max_alt = max(max_alt, alt or 0.0)
+            time.sleep(1 / 60)
+    finally:
+        stop.set()
+        loop.v.close()
+        th.join(timeout=5)
+        server.close()
+    st = loop.v.status
+    assert loop.types()[0] == "connected" and st.flavour == "px4"
+    assert loop.v.wire_stats.unknown > 0  # UNKNOWN_410 / 411 logged and dropped
+    assert "armed" in loop.types()
+    modes = [e.detail["new"] for e in loop.events if e.type == "mode_changed"]
+    assert modes[:1] == ["OFFBOARD"]
+    assert max_alt > 1.0
+    assert st.battery_pct is not None and st.position_estimate(st.local_t_s)[0]

@@ -1,0 +1,59 @@
+"""`eval gestures` metric definitions, and the command on real photos (needs the perception models)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from app.gestures.evaluation import gesture_metrics
+
+
+def test_metric_definitions_count_rejections_as_wrong_and_report_no_hand_apart():
+    true = ["ONE", "ONE", "ONE", "TWO", "NONE", "NONE", "NONE", "NONE"]
+    pred = ["ONE", "NONE", "TWO", "TWO", "NONE", "NONE", "FIST", "NONE"]
+    m = gesture_metrics(true, pred, no_hand=["ONE", "NONE"])
+    assert set(m) == {"n", "accuracy", "accepted_accuracy", "reject_rate", "false_activation_rate", "per_class",
+                      "confusion", "no_hand"}
+    assert m["n"] == 8
+    assert m["accuracy"] == pytest.approx(2 / 4)          # the rejected ONE counts as wrong
+    assert m["accepted_accuracy"] == pytest.approx(2 / 3)  # ONE, TWO right; TWO-for-ONE wrong
+    assert m["reject_rate"] == pytest.approx(1 / 4)
+    assert m["false_activation_rate"] == pytest.approx(1 / 4)
+    assert m["per_class"]["ONE"] == {"n": 3, "correct": 1, "accuracy": pytest.approx(1 / 3), "rejected": 1,
+                                     "wrong_accepted": 1}
+    assert m["per_class"]["NONE"]["false_activations"] == 1
+    assert m["confusion"]["ONE"] == {"NONE": 1, "ONE": 1, "TWO": 1}
+    assert m["no_hand"] == {"n": 2, "per_class": {"NONE": 1, "ONE": 1}}
+
+
+def test_empty_sets_give_null_rates_not_division_errors():
+    m = gesture_metrics([], [])
+    assert m["n"] == 0 and m["accuracy"] is None and m["false_activation_rate"] is None
+
+
+@pytest.mark.needs_models
+@pytest.mark.needs_data
+def test_eval_command_on_label_folders_of_real_photos(tmp_path, capsys):
+    from app.cli import main as cli_main
+    from app.errors import ModelError
+    from app.perception.pipeline import model_paths
+    from app.config import AppConfig
+    from tests.conftest import require_data
+
+    digits = require_data("photos", "sign-language-digits")
+    try:
+        model_paths(AppConfig().perception)
+    except ModelError as exc:
+        pytest.skip(f"perception models not built: {exc}")
+    for cls, label in (("5", "FIVE"), ("0", "NONE")):
+        d = tmp_path / "set" / label
+        d.mkdir(parents=True)
+        for f in sorted((digits / cls).iterdir())[:4]:
+            os.symlink(f, d / f.name)
+    code = cli_main(["eval", "gestures", str(tmp_path / "set"), "--json", "--cache", str(tmp_path / "cache")])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n"] + out["no_hand"]["n"] == 8
+    assert set(out["per_class"]) <= {"FIVE", "NONE"}
