@@ -175,6 +175,11 @@ class SessionWriter:
                 import lz4  # noqa: F401,PLC0415
             except ImportError:
                 compression = CompressionType.NONE
+        if record_images:
+            # Import OpenCV here, on the caller's thread: its loader re-imports itself through
+            # sys.modules and is not safe to run for the first time on the writer thread while
+            # another thread imports it too.
+            import cv2  # noqa: F401,PLC0415
         self._writer = Writer(self._fh, compression=compression)
         from app import __version__
 

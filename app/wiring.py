@@ -200,23 +200,32 @@ def recorder_for(path: str | Path, cfg: Any, source: Any, live: bool) -> Session
 
 
 class ProgressObserver(LoopObserver):
-    """A one-line progress display on stderr (every ~5 s of loop time) for long replays."""
+    """A one-line progress display on stderr, refreshed every `every_s` of wall time (a fast
+    replay covers minutes of loop time per second, so loop time would flood the terminal)."""
 
-    def __init__(self, every_s: float = 5.0, stream: Any = None) -> None:
+    def __init__(self, every_s: float = 2.0, stream: Any = None) -> None:
+        import time
+
         self.every_s = every_s
         self.stream = stream or sys.stderr
-        self._next = None
+        self._wall = time.monotonic
+        self._next: float | None = None
+        self._printed = False
 
     def on_step(self, h: LoopHealth) -> None:
+        now = self._wall()
         if self._next is None:
-            self._next = h.t_s
-        if h.t_s >= self._next:
+            self._next = now + self.every_s
+            return
+        if now >= self._next:
             state = h.telemetry.state.value if h.telemetry else "?"
             mode = h.status.mode if h.status else "?"
-            self.stream.write(f"\r  t={h.t_s:7.1f} s  frames={h.frames_total:6d}  vehicle={state:<10} mode={mode:<8}")
+            self.stream.write(f"\r  t={h.t_s:8.1f} s  frames={h.frames_total:7d}  vehicle={state:<10} mode={mode:<8}")
             self.stream.flush()
-            self._next = h.t_s + self.every_s
+            self._printed = True
+            self._next = now + self.every_s
 
     def on_stop(self) -> None:
-        self.stream.write("\n")
-        self.stream.flush()
+        if self._printed:
+            self.stream.write("\n")
+            self.stream.flush()

@@ -4,7 +4,9 @@ The glove's gyros carry large constant offsets that differ by IMU and by session
 shows ≈ +125 deg/s on gyro x of five IMUs, ≈ −647 deg/s on IMU 0 gyro y, and an IMU 0 gyro x offset
 that switches between sessions). They must be measured at start-up, with the hand still: a block of
 samples counts as still when every gyro channel's standard deviation stays under
-`still_std_deg_s`; the offsets are the per-channel medians of the still blocks.
+`still_std_deg_s` (10 deg/s: the dataset's "rest" recordings of a hand held in the air show
+2–10 deg/s of tremor per 0.2 s block, a gesture hundreds); the offsets are the per-channel medians
+of the still blocks.
 
 Stillness is judged on the spread, not the level, so the offsets themselves (however large) never
 make a still hand look moving.
@@ -47,7 +49,7 @@ def still_blocks(gyro_deg_s: np.ndarray, block: int, still_std_deg_s: float) -> 
     return np.all(blocks.std(axis=1) < still_std_deg_s, axis=1)
 
 
-def estimate_gyro_offsets(gyro_deg_s: np.ndarray, *, block: int = 40, still_std_deg_s: float = 3.0,
+def estimate_gyro_offsets(gyro_deg_s: np.ndarray, *, block: int = 40, still_std_deg_s: float = 10.0,
                           min_still_samples: int = 100) -> CalibrationResult | None:
     """Offsets from the still parts of (N, 6, 3) raw gyro; None if too little of it is still."""
     g = np.asarray(gyro_deg_s, dtype=np.float64).reshape(-1, NUM_IMUS, 3)
@@ -68,7 +70,7 @@ class RestCalibrator:
     """
 
     def __init__(self, rate_hz: float = 200.0, still_s: float = 1.0, block_s: float = 0.2,
-                 still_std_deg_s: float = 3.0) -> None:
+                 still_std_deg_s: float = 10.0) -> None:
         self._block = max(4, int(round(block_s * rate_hz)))
         self._need_blocks = max(1, int(np.ceil(still_s / block_s)))
         self._std = still_std_deg_s

@@ -74,6 +74,13 @@ def reference_images(model: str, per_set: int, *, with_hands_only: bool = False)
     return out
 
 
+def reference_sample(model: str, every: int) -> list[tuple[str, dict]]:
+    """Every `every`-th reference image in path order: a sample proportional to the sets' sizes."""
+    images = reference(model)["images"]
+    rels = sorted(images)
+    return [(r, images[r]) for r in rels[every // 2::every]]
+
+
 def match_error_px(ref_hand: dict, hands) -> tuple[float, object] | None:
     """Mean landmark distance (x, y, px) from a reference hand to the nearest of ours."""
     r = np.asarray(ref_hand["landmarks_px"])[:, :2]

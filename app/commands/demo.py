@@ -11,6 +11,7 @@ HELP = "replay the bundled synthetic operator session into the simulated vehicle
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report", metavar="FILE.json", help="also write the replay report here")
+    parser.add_argument("--plot", metavar="FILE.png", help="also draw the flight path and the commands (matplotlib)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -37,6 +38,11 @@ def main(args: argparse.Namespace) -> int:
     if args.report:
         write_report(report, args.report)
         print(f"  report         {args.report}")
+    if args.plot:
+        from app.replay import plot_flight
+
+        plot_flight(result.collector, report, args.plot, "handpilot demo (synthetic operator, simulated vehicle)")
+        print(f"  plot           {args.plot}")
     ok = report["vehicle"]["took_off"] and report["vehicle"]["landed"]
     return 0 if ok else 1
 

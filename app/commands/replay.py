@@ -20,6 +20,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                              "replay is paced in real time (needed against live simulators and vehicles)")
     parser.add_argument("--from-frames", action="store_true",
                         help="session logs: re-run perception on the recorded images instead of the recorded hands")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw the flight path and the commands (matplotlib)")
     parser.add_argument("--quiet", action="store_true", help="no summary on stdout")
 
 
@@ -83,6 +84,10 @@ def main(args: argparse.Namespace) -> int:
                         progress=True)
     if args.report:
         write_report(result.report, args.report)
+    if args.plot:
+        from app.replay import plot_flight
+
+        plot_flight(result.collector, result.report, args.plot, f"replay of {args.source}")
     if not args.quiet:
         print(f"replay of {args.source}:")
         print("\n".join(summary_lines(result.report)))

@@ -76,7 +76,8 @@ control:
 
 safety:
   hover_after_s: 0.5  # hand lost / input stale → hover [s, 0.05..5.0]
-  land_after_s: 10.0  # still lost → land (must stay below the Tello's 15 s auto-land) [s, 1.0..14.0]
+  land_after_s: 10.0  # any hover-causing condition still there this long after it began → land (hand lost, input stale, confidence low, depth invalid, lagging, link lost; below the Tello's 15 s auto-land) [s, 1.0..14.0]
+  escalation_clear_s: 0.5  # a hover-causing condition (confidence_low, depth_invalid, link_lost, a safety hover) must stay clear this long before its land timer restarts: a flicker must not postpone the landing for ever [s, 0.0..5.0]
   min_confidence: 0.5  # operator hand score below this in Control mode → confidence_low [0.0..1.0]
   hand_checks: auto  # camera-hand checks (hand_lost, confidence_low, depth_invalid); auto: off for the glove [one of 'auto', 'on', 'off']
   lag_sustained_s: 3.0  # lagging this long without lag_recovered → loop_lagging_sustained [s, 0.5..60.0]
@@ -138,6 +139,7 @@ vehicle:
     stop_on_hover: true  # send `stop` (besides rc 0 0 0 0) when hover starts while flying
     climb_to_takeoff_height: true  # after `takeoff` (the Tello stops at about 0.8 m), climb with `up` to vehicle.takeoff_height_m when 20 cm or more short
     battery_low_pct: 20.0  # battery_low event at or below this [%, 0.0..100.0]
+    rc_thread_nice: -5  # nice value of the rc pacer thread (Linux; below 0 needs CAP_SYS_NICE, otherwise it is left as is): keeps the stream steady on a busy board [-20..0]
   mavlink:
     connection: udpout:127.0.0.1:14550  # pymavlink connection string: udpout:HOST:PORT (we send first), udpin:HOST:PORT (we listen), tcp:HOST:PORT, tcpin:HOST:PORT, serial:DEVICE[:BAUD] or a bare /dev/... path
     baud: 57600  # serial speed when the connection string names none [baud, 1200..3000000]

@@ -204,11 +204,16 @@ class HandPilotController:
             t, airborne=sm.flight in (FlightState.FLYING, FlightState.TAKING_OFF, FlightState.LANDING),
             disarmed=sm.flight == FlightState.DISARMED, control_mode=sm.mode == Mode.CONTROL,
             hand=self._hand, last_input_t_s=self._last_input_t, telemetry=inp.telemetry)
+        severity = self._table.worst(active)
+        # The backstop escalation: a safety hover that lasts land_after_s, whatever holds it
+        # (an override to hover, causes taking turns), lands (app/safety/checks.py).
+        if self._checks.hover_persisted(t, severity >= Severity.HOVER and sm.flight != FlightState.DISARMED):
+            active = active | {sev.HOVER_LONG}
+            severity = self._table.worst(active)
         for name in sorted(active - self._active):
             events.append(Event(t, name, SOURCE, {"action": severity_name(self._table.action_for(name))}))
         for name in sorted(self._active - active):
             events.append(Event(t, "safety_cleared", SOURCE, {"event": name}))
-        severity = self._table.worst(active)
         if severity != self._severity:
             events.append(Event(t, "safety_action", SOURCE, {"from": severity_name(self._severity),
                                                              "to": severity_name(severity)}))

@@ -30,7 +30,11 @@ def _create_session(path: Path, providers: tuple[str, ...] = ("CPUExecutionProvi
     except ImportError:  # the perception package is optional for this small model
         create_session = None
     if create_session is not None:
-        return create_session(path, SessionOptions(providers=tuple(providers), intra_op_threads=threads))
+        try:
+            return create_session(path, SessionOptions(providers=tuple(providers), intra_op_threads=threads))
+        except ModelError as exc:
+            raise ModelError(f"gesture model {path} cannot be loaded ({exc}); rebuild it with "
+                             "`handpilot train gestures`") from exc
     import onnxruntime as ort
 
     if not path.is_file():

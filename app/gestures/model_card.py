@@ -28,7 +28,10 @@ def write_model_card(path: Path, metrics: dict, opts) -> None:
     cal = metrics.get("calibration_fp32", {})
     cal8 = metrics.get("calibration_int8", {})
     sources = metrics.get("data", {})
-    data_rows = "\n".join(f"| {k} | {v.get('n', 0)} |" for k, v in sources.items())
+    data_rows = "\n".join(f"| {k} | {v.get('n', 0)} |" for k, v in sources.items() if "n" in v)
+    cleaning = sources.get("photo_label_cleaning", {})
+    cleaning_text = "; ".join(f"{src}: {c['dropped']} of {c['rows']} rows dropped {c['dropped_by_label']}"
+                              for src, c in cleaning.items()) or "none"
     if "skipped" in hold:
         held_text = f"Not evaluated in this build: {hold['skipped']}"
     elif hold:
@@ -74,6 +77,11 @@ Real sets get {opts.real_copies} augmented copies each (±15 % anisotropic scale
 {int(opts.z_dropout * 100)} % of the 3D samples are presented without z so the model also serves
 2D-only landmarks.
 
+Training-photo label cleaning: a teacher MLP trained without photos flags training photos it
+confidently (p ≥ {opts.clean_min_prob}) gives another vocabulary label, or NONE for the sources
+{list(opts.clean_none_sources)} (the Roboflow set has closed hands, pinches and pointing hands
+labelled "five"); flagged rows are dropped. Result: {cleaning_text}. Held-out photos are never cleaned.
+
 ### Label mapping (source class → label, and why)
 - Synthetic: the kinematic hand model (`app/handmodel`), per-gesture joint-angle ranges; NONE =
   named non-vocabulary poses (L, Y, ILY, pinky, middle, U, C, O, claw, flat, X, half, G), random
@@ -82,8 +90,9 @@ Real sets get {opts.real_copies} augmented copies each (±15 % anisotropic scale
 - 0Aditya-Singhal0/mediapipe-hand-gesture-recognition (Apache-2.0): {THUMBS_UP_MAP} only (its other
   rows duplicate kinivi's).
 - borisgraudt/asl-ai (CC0-1.0 data): {ASL_MAP}; every other letter → NONE (they are the
-  non-vocabulary poses that teach the reject class). x and z rescaled by an assumed image aspect
-  of {ASL_ASPECT:.4f}.
+  non-vocabulary poses that teach the reject class). x and z rescaled by an image aspect
+  of {ASL_ASPECT:.4f} (16:9, the ratio at which its palm width/length and fingertip-depth
+  statistics match real photos through our perception; see app/gestures/datasets.py).
 - Photos through our perception stage (training split only): sign-language-digits (Apache-2.0)
   {DIGITS_MAP}; hand-gesture-yolov8 (CC BY 4.0, Roboflow user "lebanese-university-grkoz",
   https://universe.roboflow.com/lebanese-university-grkoz/hand-gesture-recognition-y5827) `train/`

@@ -57,11 +57,14 @@ class TrainOptions:
     perception_models_dir: str = ""  # folder holding mediapipe/*.onnx ("" = the app's default)
     write_card: bool = True
     # Drop training photos whose label a teacher (trained without photos) confidently contradicts
-    # (another gesture, or NONE when `clean_none`): the Roboflow set has mislabelled frames (closed
+    # (another gesture, or NONE for `clean_none_sources`): the Roboflow set has mislabelled frames (closed
     # hands, pinches, "call me" shapes labelled "five"). Held-out photos are never cleaned.
     clean_photos: bool = True
     clean_min_prob: float = 0.9
-    clean_none: bool = True
+    # Sources whose photos are also dropped when the teacher confidently says NONE. Only the
+    # Roboflow set: its mislabels are non-gestures labelled as gestures. The digits set is a
+    # curated studio set whose hard views (edge-on "one") are exactly what the model must learn.
+    clean_none_sources: tuple[str, ...] = ("hand-gesture-yolov8",)
     extra: dict = field(default_factory=dict)
 
 
@@ -360,17 +363,20 @@ def _clean_photo_rows(x_fit, y_fit, src_fit, x_cal, y_cal, src_cal, mean, inv_st
                            opts.alpha, max(10, opts.max_iter // 3), opts.seed + 1)
     none_idx = labels.index(NONE) if NONE in labels else -1
 
-    def contradicted(x, y):
+    strict = {f"photos:{s}" for s in opts.clean_none_sources}
+
+    def contradicted(x, y, src):
         p = _softmax(_logits(teacher, ((x - mean) * inv_std).astype(np.float64)))
         top = p.argmax(axis=1)
-        other_label = (top != y) if opts.clean_none else ((top != y) & (top != none_idx))
+        none_counts = np.array([str(s) in strict for s in src])
+        other_label = (top != y) & ((top != none_idx) | none_counts)
         return other_label & (p.max(axis=1) >= opts.clean_min_prob)
 
     drop_fit = np.zeros(len(y_fit), bool)
     drop_cal = np.zeros(len(y_cal), bool)
-    drop_fit[is_photo_fit] = contradicted(x_fit[is_photo_fit], y_fit[is_photo_fit])
+    drop_fit[is_photo_fit] = contradicted(x_fit[is_photo_fit], y_fit[is_photo_fit], src_fit[is_photo_fit])
     if is_photo_cal.any():
-        drop_cal[is_photo_cal] = contradicted(x_cal[is_photo_cal], y_cal[is_photo_cal])
+        drop_cal[is_photo_cal] = contradicted(x_cal[is_photo_cal], y_cal[is_photo_cal], src_cal[is_photo_cal])
     summary = {}
     for src in sorted({str(s) for s in src_fit[is_photo_fit]}):
         m = src_fit == src

@@ -138,6 +138,7 @@ def export_onnx(model, n_features: int, path: Path) -> None:
     # fixed producer metadata so the file bytes depend only on the weights
     onx.producer_version = ""
     onx.doc_string = ""
+    onx.graph.name = "handpilot_glove_" + path.stem  # skl2onnx names graphs with a random uuid
     path.write_bytes(onx.SerializeToString())
 
 
@@ -162,8 +163,14 @@ def write_manifest(model_dir: Path, params: SegmenterParams, extra: dict) -> dic
     return man
 
 
-def motion_templates(data: DatasetArrays, params: SegmenterParams, rest_mask_subjects: Sequence[int] | None = None):
-    """Per-class mean onset-aligned trajectories (derived statistics for the emulator)."""
+def motion_templates(data: DatasetArrays, params: SegmenterParams, subjects: Sequence[int] | None = None,
+                     recognizer=None):
+    """Per-class mean onset-aligned trajectories (derived statistics for the emulator).
+
+    A mean over subjects blurs gestures that differ mainly in timing (CF against HF), so a mean is
+    taken per subject and, with a fitted `recognizer`, the subject mean it classifies most surely is
+    kept for each class (still an average of that subject's 30 trials, never one recording)."""
+    from app.glove.features import bandpass, window_features
     from app.glove.segmentation import first_onset, motion_energy, window_start
     from firmware_host.emulator import MotionTemplates
 
@@ -171,23 +178,33 @@ def motion_templates(data: DatasetArrays, params: SegmenterParams, rest_mask_sub
     names = list(GESTURE_NAMES)
     G = np.zeros((len(names), W, 6, 3))
     A = np.zeros((len(names), W, 6, 3))
-    use = np.ones(len(data.label), dtype=bool) if rest_mask_subjects is None else np.isin(data.subject, rest_mask_subjects)
+    subs = sorted(set(int(s) for s in data.subject)) if subjects is None else list(subjects)
     for c in range(len(names)):
-        idx = np.flatnonzero(use & (data.label == c))
-        gs, as_ = [], []
-        for i in idx:
-            n = int(data.n_frames[i])
-            e = motion_energy(data.gyro_deg_s[i, :n])
-            o = first_onset(e, params.threshold_deg_s)
-            if o is None:
+        best = (-1.0, None, None)
+        for s in subs:
+            idx = np.flatnonzero((data.subject == s) & (data.label == c))
+            gs, as_ = [], []
+            for i in idx:
+                n = int(data.n_frames[i])
+                o = first_onset(motion_energy(data.gyro_deg_s[i, :n]), params.threshold_deg_s)
+                if o is None:
+                    continue
+                st = window_start(o, n, params.pre_frames, W)
+                if o - st != params.pre_frames:
+                    continue  # keep only windows with the exact onset alignment
+                gs.append(data.gyro_deg_s[i, st:st + W])
+                as_.append(data.accel_g[i, st:st + W])
+            if len(gs) < 5:
                 continue
-            s = window_start(o, n, params.pre_frames, W)
-            if o - s != params.pre_frames:
-                continue  # keep only windows with the exact onset alignment
-            gs.append(data.gyro_deg_s[i, s:s + W])
-            as_.append(data.accel_g[i, s:s + W])
-        G[c] = np.mean(gs, axis=0)
-        A[c] = np.mean(as_, axis=0)
+            g, a = np.mean(gs, axis=0), np.mean(as_, axis=0)
+            score = 0.0
+            if recognizer is not None:
+                f = window_features(g, a, bandpass(g))[None]
+                score = float(recognizer.predict_proba(f)[0, c])
+            if score > best[0]:
+                best = (score, g, a)
+        G[c], A[c] = best[1], best[2]
+    use = np.isin(data.subject, subs)
     rest = data.accel_g[use & (data.label == REST_CLASS)]
     rest_acc = np.mean(rest[:, :100].reshape(-1, 6, 3), axis=0)
     return MotionTemplates(tuple(names), G, A, rest_acc, params.pre_frames)

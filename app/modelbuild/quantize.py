@@ -33,9 +33,15 @@ class QuantSettings:
     per_channel: bool = True
     reduce_range: bool = False
     calibrate_method: str = "MinMax"
+    # Left in float: the small output heads (fully connected + sigmoid). Quantizing them costs
+    # precision for nothing: the landmark output's uint8 step would be ~1 px of the 224-px crop,
+    # and these layers are a negligible share of the run time.
+    exclude_op_types: tuple[str, ...] = ("Gemm", "Sigmoid")
 
     def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
+        d = dict(self.__dict__)
+        d["exclude_op_types"] = list(self.exclude_op_types)
+        return d
 
 
 DEFAULT_SETTINGS = QuantSettings()
@@ -52,11 +58,14 @@ class Calibration:
     source: dict[str, Any]     # provenance: data set, number of crops, crop recipe
 
     def to_json(self) -> str:
-        doc = {"format": CALIBRATION_FORMAT, "model": self.model, "fp32_sha256": self.fp32_sha256,
-               "method": self.method, "source": self.source,
-               # float() of a float32 is exact and json writes the shortest repr that round-trips.
-               "ranges": {k: [float(lo), float(hi)] for k, (lo, hi) in sorted(self.ranges.items())}}
-        return json.dumps(doc, indent=1, sort_keys=True) + "\n"
+        """Canonical text: sorted keys, one tensor range per line (readable diffs when recalibrated)."""
+        head = {"format": CALIBRATION_FORMAT, "model": self.model, "fp32_sha256": self.fp32_sha256,
+                "method": self.method, "source": self.source}
+        body = json.dumps(head, indent=1, sort_keys=True)[:-2]  # drop the closing "\n}"
+        # float() of a float32 is exact and json writes the shortest repr that round-trips.
+        lines = [f" {json.dumps(k)}: [{json.dumps(float(lo))}, {json.dumps(float(hi))}]"
+                 for k, (lo, hi) in sorted(self.ranges.items())]
+        return body + ',\n "ranges": {\n' + ",\n".join(" " + line for line in lines) + "\n }\n}\n"
 
     @staticmethod
     def load(path: Path) -> "Calibration":
@@ -107,9 +116,10 @@ def quantize_with_ranges(fp32_bytes: bytes, calib: Calibration, settings: QuantS
         name: TensorData(lowest=np.array(lo, dtype=np.float32), highest=np.array(hi, dtype=np.float32))
         for name, (lo, hi) in sorted(calib.ranges.items())})
     op_types = sorted(set(QLinearOpsRegistry) | set(QDQRegistry))
+    exclude = [n.name for n in model.graph.node if n.op_type in settings.exclude_op_types]
     quantizer = QDQQuantizer(model, settings.per_channel, settings.reduce_range,
                              getattr(QuantType, settings.weight_type), getattr(QuantType, settings.activation_type),
-                             tensors, [], [], op_types, {})
+                             tensors, [], exclude, op_types, {})
     quantizer.quantize_model()
     out = quantizer.model.model
     # The shape-inference pass stamps metadata that differs by onnxruntime version only; keep ours.

@@ -43,9 +43,16 @@ def letterbox(image_w: int, image_h: int, size_px: int = PALM_INPUT_PX) -> Lette
 def decode_palms(raw_boxes: np.ndarray, raw_logits: np.ndarray, anchors: np.ndarray,
                  min_score: float, input_px: int = PALM_INPUT_PX) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-anchor regressions → (scores (K,), boxes (K,4) xmin,ymin,xmax,ymax, keypoints (K,7,2)), tensor-normalised."""
-    logits = np.clip(raw_logits.reshape(-1).astype(np.float64), -SCORE_CLIP, SCORE_CLIP)
-    scores = 1.0 / (1.0 + np.exp(-logits))
-    keep = np.flatnonzero(scores >= min_score)
+    logits = raw_logits.reshape(-1)
+    # Threshold in logit space (sigmoid is monotonic): only the few kept anchors are decoded.
+    thr = math.log(min_score / (1.0 - min_score))
+    keep = np.flatnonzero(logits >= np.float32(thr) - np.float32(1e-6))
+    if keep.size == 0:
+        return np.zeros(0), np.zeros((0, 4)), np.zeros((0, NUM_KEYPOINTS, 2))
+    kl = np.clip(logits[keep].astype(np.float64), -SCORE_CLIP, SCORE_CLIP)
+    scores_k = 1.0 / (1.0 + np.exp(-kl))
+    sel = scores_k >= min_score  # exact test on the few candidates
+    keep, scores_k = keep[sel], scores_k[sel]
     if keep.size == 0:
         return np.zeros(0), np.zeros((0, 4)), np.zeros((0, NUM_KEYPOINTS, 2))
     raw = raw_boxes.reshape(-1, 4 + 2 * NUM_KEYPOINTS)[keep].astype(np.float64) / input_px
@@ -56,7 +63,7 @@ def decode_palms(raw_boxes: np.ndarray, raw_logits: np.ndarray, anchors: np.ndar
     boxes = np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
     kps = raw[:, 4:].reshape(-1, NUM_KEYPOINTS, 2) + anc[:, None, :]
     ok = (w > 0) & (h > 0) & np.isfinite(boxes).all(axis=1) & np.isfinite(kps).all(axis=(1, 2))
-    return scores[keep][ok], boxes[ok], kps[ok]
+    return scores_k[ok], boxes[ok], kps[ok]
 
 
 def _iou(box: np.ndarray, boxes: np.ndarray) -> np.ndarray:

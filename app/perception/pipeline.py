@@ -21,9 +21,10 @@ import numpy as np
 
 from app.config.sections.perception import PerceptionConfig
 from app.errors import ModelError
-from app.messages import DepthSource, Frame, Hand, HandsObservation, Intrinsics
+from app.messages import DepthSource, Frame, Hand, HandsObservation
 from app.perception.crops import NormRect, landmarks_to_rect, palm_to_rect
-from app.perception.depth import (DepthParams, assumed_intrinsics, measured_depth, size_estimate_depth)
+from app.perception.depth import (DepthParams, HandDepth, assumed_intrinsics, measured_depth,
+                                  size_estimate_depth)
 from app.perception.handedness import person_handedness
 from app.perception.image import prepare_image
 from app.perception.landmark import LandmarkModel
@@ -175,7 +176,6 @@ class OnnxPerception:
             return res
         if self.cfg.depth_fallback == "size_estimate":
             return size_estimate_depth(px, world_m, intr, self.depth_params)
-        from app.perception.depth import HandDepth
         return res if res is not None else HandDepth(None, np.zeros(21, dtype=bool), DepthSource.INVALID, None)
 
 

@@ -13,7 +13,11 @@ conditions are checked in which state:
 - link_lost from "link_lost" until "link_restored"/"connected", or telemetry.link_ok false;
 - battery_low from the vehicle's event or telemetry, cleared only by telemetry 5 % above the limit
   (a swapped battery); geofence from telemetry while airborne;
-- latched events (emergency_gesture, vehicle_failsafe, takeoff_timeout) stay until disarmed.
+- latched events (emergency_gesture, vehicle_failsafe, takeoff_timeout) stay until disarmed;
+- escalation (events.ESCALATIONS): every hover-causing condition still there land_after_s after it
+  began raises its `_long` event (→ land), latched until disarmed; a short gap (under
+  escalation_clear_s) in confidence_low / depth_invalid / link_lost does not restart its timer.
+  `hover_persisted` is the backstop for a hover from any other cause or mix of causes.
 """
 
 from __future__ import annotations
@@ -50,6 +54,8 @@ class SafetyChecks:
         self._link_lost = False
         self._battery_low = False
         self._latched: set[str] = set()
+        self._onset: dict[str, float] = {}        # condition → when it began (kept through short gaps)
+        self._clear_since: dict[str, float] = {}  # condition → when it stopped holding
 
     @property
     def hand_checks(self) -> bool:
@@ -88,34 +94,40 @@ class SafetyChecks:
             self._start_t = t_s
         if disarmed:
             self._latched.clear()
-        active: set[str] = set(self._latched)
 
+        # Each hover-causing condition that holds now, with the time it began (its onset) and how
+        # long it must hold before its own event is raised. The escalation to land is the same
+        # for all of them (events.ESCALATIONS, land_after_s after the onset): table data, one rule.
+        onsets: dict[str, tuple[float, float]] = {}   # event → (onset_s, raise_after_s)
         if not disarmed:
-            since_input = t_s - (last_input_t_s if last_input_t_s is not None else self._start_t)
-            if since_input >= cfg.land_after_s:
-                active.add(ev.INPUT_STALE_LONG)
-            if since_input >= cfg.hover_after_s:
-                active.add(ev.INPUT_STALE)
+            onsets[ev.INPUT_STALE] = (last_input_t_s if last_input_t_s is not None else self._start_t,
+                                      cfg.hover_after_s)
             if self._hand_checks and not hand.present:
-                since_hand = t_s - (self._last_hand_t if self._last_hand_t is not None else self._start_t)
-                if since_hand >= cfg.land_after_s:
-                    active.add(ev.HAND_LOST_LONG)
-                if since_hand >= cfg.hover_after_s:
-                    active.add(ev.HAND_LOST)
-
-        if self._hand_checks and control_mode and hand.present:
-            if not (hand.confidence >= cfg.min_confidence):  # NaN score counts as low
-                active.add(ev.CONFIDENCE_LOW)
-            if not hand.depth_valid:
-                active.add(ev.DEPTH_INVALID)
-
+                onsets[ev.HAND_LOST] = (self._last_hand_t if self._last_hand_t is not None else self._start_t,
+                                        cfg.hover_after_s)
+        in_control = self._hand_checks and control_mode and hand.present
+        for name, holds in ((ev.CONFIDENCE_LOW, in_control and not (hand.confidence >= cfg.min_confidence)),
+                            (ev.DEPTH_INVALID, in_control and not hand.depth_valid),
+                            (ev.LINK_LOST, self._link_lost or (telemetry is not None and not telemetry.link_ok))):
+            onset = self._track(name, holds, t_s)   # NaN score counts as low (the comparison fails)
+            if onset is not None:
+                onsets[name] = (onset, 0.0)
         if self._lag_start_t is not None:
-            active.add(ev.LOOP_LAGGING)
-            if t_s - self._lag_start_t >= cfg.lag_sustained_s:
-                active.add(ev.LOOP_LAGGING_SUSTAINED)
+            onsets[ev.LOOP_LAGGING] = (self._lag_start_t, 0.0)
+            onsets[ev.LOOP_LAGGING_SUSTAINED] = (self._lag_start_t, cfg.lag_sustained_s)
 
-        if self._link_lost or (telemetry is not None and not telemetry.link_ok):
-            active.add(ev.LINK_LOST)
+        raised: set[str] = set()
+        for name, (onset, after_s) in onsets.items():
+            age = t_s - onset
+            if age >= after_s:
+                raised.add(name)
+            long_name = ev.ESCALATIONS.get(name)
+            if long_name is not None and not disarmed and age >= cfg.land_after_s:
+                # Latched: once the landing is decided, a condition that clears (the hand comes
+                # back, the link returns) does not cancel it, and a LAND the link could not
+                # deliver (land_failed) is asked for again until the vehicle is down.
+                self._latched.add(long_name)
+        active: set[str] = self._latched | raised
 
         if telemetry is not None and telemetry.battery_pct is not None and math.isfinite(telemetry.battery_pct):
             if telemetry.battery_pct < cfg.battery_low_pct:
@@ -128,6 +140,31 @@ class SafetyChecks:
         if airborne and telemetry is not None and _outside_fence(telemetry, cfg):
             active.add(ev.GEOFENCE)
         return frozenset(active)
+
+    def hover_persisted(self, t_s: float, hovering: bool) -> bool:
+        """The backstop: a safety action of hover or worse (any cause, causes taking turns) has held
+        for land_after_s, with gaps shorter than escalation_clear_s. Latches HOVER_LONG; the
+        controller calls it after the table has turned the active events into an action (only
+        while not disarmed: nothing to land on the ground)."""
+        onset = self._track(ev.HOVER_LONG, hovering, t_s)
+        if onset is not None and t_s - onset >= self._cfg.land_after_s and ev.HOVER_LONG not in self._latched:
+            self._latched.add(ev.HOVER_LONG)
+            return True
+        return False
+
+    def _track(self, name: str, holds: bool, t_s: float) -> float | None:
+        """Onset of a condition that holds now (None when it does not), kept through gaps shorter
+        than escalation_clear_s: a flicker (one confident frame in ten) must not restart the land
+        timer. Idempotent within a tick (evaluate may run twice in one)."""
+        if holds:
+            self._clear_since.pop(name, None)
+            return self._onset.setdefault(name, t_s)
+        if name in self._onset:
+            since = self._clear_since.setdefault(name, t_s)
+            if t_s - since >= self._cfg.escalation_clear_s:
+                del self._onset[name]
+                del self._clear_since[name]
+        return None
 
 
 def _outside_fence(tel: Telemetry, cfg: SafetyConfig) -> bool:

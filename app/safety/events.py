@@ -7,6 +7,9 @@ detail of "safety_cleared" when it ends.
 
 from __future__ import annotations
 
+from types import MappingProxyType
+from typing import Mapping
+
 HAND_LOST = "hand_lost"                  # no operator hand for hover_after_s
 HAND_LOST_LONG = "hand_lost_long"        # ... still none after land_after_s
 INPUT_STALE = "input_stale"              # no input frame/sample at all for hover_after_s
@@ -21,9 +24,31 @@ GEOFENCE = "geofence"                    # telemetry outside max_altitude_m / ma
 EMERGENCY_GESTURE = "emergency_gesture"  # an `emergency` binding fired (latched until landed)
 VEHICLE_FAILSAFE = "vehicle_failsafe"    # the vehicle's own failsafe took over
 TAKEOFF_TIMEOUT = "takeoff_timeout"      # no confirmation of the take-off in time (latched until landed)
+# Escalations: a hover-causing condition that persists for land_after_s (latched until disarmed).
+CONFIDENCE_LOW_LONG = "confidence_low_long"
+DEPTH_INVALID_LONG = "depth_invalid_long"
+LOOP_LAGGING_LONG = "loop_lagging_long"
+LINK_LOST_LONG = "link_lost_long"
+HOVER_LONG = "hover_long"                # backstop: a safety hover (any cause, any mix) lasted land_after_s
 
 EVENT_NAMES: tuple[str, ...] = (
     HAND_LOST, HAND_LOST_LONG, INPUT_STALE, INPUT_STALE_LONG, CONFIDENCE_LOW, DEPTH_INVALID,
     LOOP_LAGGING, LOOP_LAGGING_SUSTAINED, LINK_LOST, BATTERY_LOW, GEOFENCE, EMERGENCY_GESTURE,
-    VEHICLE_FAILSAFE, TAKEOFF_TIMEOUT,
+    VEHICLE_FAILSAFE, TAKEOFF_TIMEOUT, CONFIDENCE_LOW_LONG, DEPTH_INVALID_LONG, LOOP_LAGGING_LONG,
+    LINK_LOST_LONG, HOVER_LONG,
 )
+
+# The escalation table: a condition whose event holds the drone in a hover, still present
+# land_after_s after it BEGAN (the last hand, the last input, the start of the lag, the first tick
+# with bad depth / low confidence, the link_lost report), also raises the event on the right,
+# which the table maps to land. Every event whose default action is hover is listed (a unit test
+# checks it); HOVER_LONG covers the rest (overrides to hover, and causes that take turns).
+ESCALATIONS: Mapping[str, str] = MappingProxyType({
+    HAND_LOST: HAND_LOST_LONG,
+    INPUT_STALE: INPUT_STALE_LONG,
+    CONFIDENCE_LOW: CONFIDENCE_LOW_LONG,
+    DEPTH_INVALID: DEPTH_INVALID_LONG,
+    LOOP_LAGGING_SUSTAINED: LOOP_LAGGING_LONG,
+    LINK_LOST: LINK_LOST_LONG,
+})
+ESCALATED: frozenset[str] = frozenset(ESCALATIONS.values()) | {HOVER_LONG}

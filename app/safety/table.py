@@ -14,7 +14,11 @@ Defaults (issue 5), each with its reason:
 - emergency_gesture → land, or stop_motors only with safety.emergency_stop_motors and
   safety.allow_stop_motors both set (the drone falls);
 - vehicle_failsafe → land: the vehicle gave up on us; the only command we add is land;
-- takeoff_timeout → land.
+- takeoff_timeout → land;
+- the escalations (events.ESCALATIONS: hand_lost_long, input_stale_long, confidence_low_long,
+  depth_invalid_long, loop_lagging_long, link_lost_long) and the backstop hover_long → land: a
+  hover is a pause, never an end state. Every path that loses input, confidence, link or time
+  ends in hover, then land (the config may not lower these: SafetyConfig.check).
 """
 
 from __future__ import annotations
@@ -41,6 +45,11 @@ DEFAULT_ACTIONS: Mapping[str, Severity] = MappingProxyType({
     ev.EMERGENCY_GESTURE: Severity.LAND,
     ev.VEHICLE_FAILSAFE: Severity.LAND,
     ev.TAKEOFF_TIMEOUT: Severity.LAND,
+    ev.CONFIDENCE_LOW_LONG: Severity.LAND,
+    ev.DEPTH_INVALID_LONG: Severity.LAND,
+    ev.LOOP_LAGGING_LONG: Severity.LAND,
+    ev.LINK_LOST_LONG: Severity.LAND,
+    ev.HOVER_LONG: Severity.LAND,
 })
 
 
@@ -67,6 +76,9 @@ class SafetyTable:
             table = {k: min(v, Severity.LAND) for k, v in table.items()}
         for name in ev.EVENT_NAMES:
             table.setdefault(name, Severity.WARN)
+        for name in ev.ESCALATED:
+            # Defence in depth again: an escalation is the end state of a lost input, never less.
+            table[name] = max(table[name], Severity.LAND)
         self._table: Mapping[str, Severity] = MappingProxyType(table)
 
     def action_for(self, event_name: str) -> Severity:

@@ -37,6 +37,8 @@ class McapSource:
         if use_frames:
             if not topics.get(T_COLOR):
                 raise SourceError(f"{self.path}: the session log has no camera images to re-run perception on")
+            import cv2  # noqa: F401,PLC0415 (imported here, not first on the reader thread)
+
             self.kind, items = "camera", self.reader.iter_frames
         elif topics.get(T_HANDS):
             self.kind, items = "hands", self.reader.iter_observations

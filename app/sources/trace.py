@@ -171,7 +171,10 @@ def read_trace_labels(path: str | Path) -> list[str]:
             line = line.strip()
             if not line:
                 continue
-            obj = json.loads(line)
+            try:
+                obj = json.loads(line)
+            except json.JSONDecodeError:
+                break  # replay stops here too (SourceError), so the labels stay aligned
             if isinstance(obj, dict) and "t" in obj:
                 out.append(str(obj.get("label", "")))
     return out

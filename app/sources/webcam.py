@@ -72,6 +72,7 @@ class VideoFileSource:
         self.path = Path(path)
         if not self.path.is_file():
             raise SourceError(f"video file not found: {self.path}")
+        _cv2()  # first import on this thread, not on the reader thread (OpenCV's loader is not thread-safe)
         self.description = f"video {self.path.name}"
         self._timeline = ReplayTimeline(lambda: iter_video(self.path), self.kind, self.description,
                                         blocking=blocking, prefetch=8)

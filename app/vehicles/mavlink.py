@@ -105,7 +105,8 @@ class MavlinkVehicle(Vehicle):
         self._stream_pending: tuple[int, PendingCommand] | None = None
         self._battery_low = False
         self._failsafe_latched = False
-        self._emergency = False
+        self._emergency_sent = False
+        self._emergency_pending: PendingCommand | None = None
         self._refusal_reported = False
         self._flight_time_s = 0.0
         self._last_airborne_t_s: float | None = None
@@ -203,6 +204,13 @@ class MavlinkVehicle(Vehicle):
                             msg.get_srcComponent(), type(exc).__name__, exc)
         self._check_link(now_s)
         self._commands.poll(now_s)
+        p = self._emergency_pending
+        if p is not None and (p.failed or p.accepted):
+            self._emergency_pending = None
+            if p.failed:  # the motors may still run: say so loudly, the state machine decides
+                log.error("emergency stop refused by the vehicle: %s", p.result_name)
+                self.emit("command_failed", now_s, command="emergency", result=p.result, result_name=p.result_name,
+                          reason="forced disarm refused")
         self._advance_sequence(now_s)
         self._advance_stream_requests(now_s)
         if now_s >= self._next_heartbeat_s:
@@ -275,7 +283,7 @@ class MavlinkVehicle(Vehicle):
         if not self._link_ok:
             self.emit("takeoff_failed", cmd.t_s, reason="link lost", step="start")
             return
-        self._emergency = False
+        self._emergency_sent = False
         self._failsafe_latched = False
         self._abort_sequence("take-off requested", cmd.t_s)
         self._run(takeoff_sequence(self.flavour, self._mcfg.takeoff_timeout_s, self.takeoff_height_m), cmd.t_s)
@@ -293,9 +301,9 @@ class MavlinkVehicle(Vehicle):
         # Force-disarm (param2 = 21196) stops the motors even in the air: only on the state machine's order.
         self._abort_sequence("emergency stop", cmd.t_s)
         self.set_stream("off", cmd.t_s)
-        self._emergency = True
-        self.send_command(mm.MAV_CMD_COMPONENT_ARM_DISARM, (0.0, float(mm.ARM_DISARM_FORCE_MAGIC)), cmd.t_s,
-                          "emergency_stop")
+        self._emergency_sent = True
+        self._emergency_pending = self.send_command(mm.MAV_CMD_COMPONENT_ARM_DISARM,
+                                                    (0.0, float(mm.ARM_DISARM_FORCE_MAGIC)), cmd.t_s, "emergency_stop")
         self.emit("emergency_stop", cmd.t_s)
 
     # --- internals: actions ------------------------------------------------------------------------
@@ -546,7 +554,7 @@ class MavlinkVehicle(Vehicle):
             return VehicleState.DISCONNECTED
         airborne = st.airborne()
         if not st.armed:
-            return VehicleState.EMERGENCY if (self._emergency and airborne) else VehicleState.LANDED
+            return VehicleState.EMERGENCY if (self._emergency_sent and airborne) else VehicleState.LANDED
         kind = self.sequence_kind
         if st.landed_state == mm.MAV_LANDED_STATE_LANDING or kind in ("land", "rtl"):
             return VehicleState.LANDING  # until the autopilot disarms after touch-down (land_done)

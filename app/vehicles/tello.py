@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import queue
 import socket
 import threading
@@ -362,6 +363,17 @@ class _DjiWire:
             if self._runtime.users == 0 and _runtime is self._runtime:
                 self._runtime.release()
                 _runtime = None
+
+
+def _raise_thread_priority(nice: int) -> None:
+    """Give the calling thread (Linux: a task of its own) a better nice value; needs CAP_SYS_NICE
+    for values below 0, so without it this logs once and the thread keeps the process's."""
+    if nice == 0 or not hasattr(os, "setpriority") or not hasattr(threading, "get_native_id"):
+        return
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), nice)
+    except OSError as exc:
+        log.info("tello: rc thread keeps its priority (nice %d not allowed: %s)", nice, exc.strerror or exc)
 
 
 @dataclass
@@ -780,6 +792,7 @@ class TelloVehicle(Vehicle):
 
     # --- rc pacer thread --------------------------------------------------------------------
     def _pacer_main(self) -> None:
+        _raise_thread_priority(self.tcfg.rc_thread_nice)
         period_s = 1.0 / self.tcfg.rc_rate_hz
         next_s = self._wall.now_s()
         while True:

@@ -150,9 +150,14 @@ def test_takeoff_waits_for_the_position_estimate_and_gives_up_in_time(flight):
     assert "position_wait" in loop.types()
     assert sim.snapshot()["rx"].get("COMMAND_LONG", 0) >= 1  # stream requests only: never armed
     assert not sim.snapshot()["armed"] and sim.snapshot()["mode"] == "STABILIZE"
+    n = len(loop.events)
+    loop.send(CommandKind.ARM)  # arming alone follows the same path (and is reported as the state machine expects)
+    failed = loop.run_until("command_failed", 5, after=n)
+    assert failed.detail["command"] == "arm" and failed.detail["step"] == "wait_position_estimate"
 
 
 def test_signed_link_flies_and_unsigned_commands_are_rejected():
+    """With a key both ways the vehicle obeys (take-off, then an emergency stop); without, it does not."""
     key = bytes(range(32))
     sim = start_sim("ardupilot", signing_key=key)
     try:
@@ -160,14 +165,23 @@ def test_signed_link_flies_and_unsigned_commands_are_rejected():
         good.send(CommandKind.TAKEOFF)
         good.fly(CommandKind.HOVER)
         good.run_until("takeoff_done", 15)
+        # The state machine's stop-motors: a forced disarm in the air, the vehicle falls.
+        n = len(good.events)
+        good.command = None
+        good.send(CommandKind.EMERGENCY)
+        good.run_until("disarmed", 5, after=n)
+        assert good.types()[n] == "emergency_stop"
+        assert sim.call(lambda ap: ap.model.state) is VehicleState.EMERGENCY or sim.snapshot()["altitude_m"] == 0.0
+        assert "command_failed" not in good.types()
         good.v.close()
 
         bad = Loop(make_vehicle(sim, "ardupilot", ack_timeout_s=0.3, command_retries=1)).connect()  # no key
         assert wait_for(lambda: sim.snapshot()["rx_bad"] > 0, 2.0)
-        bad.send(CommandKind.LAND)
-        failed = bad.run_until("land_failed", 5)
-        assert failed.detail["result_name"] == "NO_ACK"
-        assert sim.snapshot()["armed"]  # the unsigned LAND never reached the autopilot
+        bad.send(CommandKind.TAKEOFF)
+        failed = bad.run_until("takeoff_failed", 8)
+        assert failed.detail["result_name"] == "NO_ACK" and failed.detail["step"] == "arm"
+        assert not sim.snapshot()["armed"]  # the unsigned ARM never reached the autopilot
+        assert "stream_request_failed" in bad.types()
         bad.v.close()
     finally:
         sim.stop()

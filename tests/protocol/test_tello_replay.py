@@ -19,7 +19,7 @@ import pytest
 from app.config import config_from_dict, config_to_dict, load_config
 from app.sims.tello import TelloSimSettings, TelloSimulator
 
-PREFIX_S = 4.5   # the demo takes off (OK then ONE) within its first 3 s
+PREFIX_S = 6.0   # the demo takes off (OK then ONE) within its first 3 s, then idles while climbing
 
 
 def _demo_prefix(tmp_path, seconds: float):
@@ -71,7 +71,7 @@ def test_replay_of_the_demo_flies_the_tello_simulator_and_reports_takeoff_and_la
     # And the drone saw it over the wire: the handshake, one takeoff, one land, rc in between.
     wire = [p.text for p in sim.received()]
     assert wire[0] == "command" and wire.count("takeoff") == 1 and wire.count("land") == 1
-    assert any(w.startswith("rc ") for w in wire)
+    assert any(w.startswith("rc ") for w in wire), wire
     assert "emergency" not in wire
     assert not [t.name for t in threading.enumerate() if t.name.startswith("tello-")]
     for port in (8889, 8890):

@@ -111,8 +111,9 @@ def test_loop_replay_tracking_mode_tracks_each_photo_and_measures_its_depth(reco
         seg = segs[k]
         assert len(o.hands) >= 1
         err, hand = match_error_px({"landmarks_px": seg.ref_landmarks_px}, o.hands)
-        # tracking regions differ from palm regions (MediaPipe's own tracking moves a few px too)
-        assert err < 12.0, (seg.rel_path, err)
+        # int8 landmarks, and tracking regions differ from palm regions (MediaPipe's own tracking
+        # moves 5 px on one of these photos): measured 2-5.5 px against MediaPipe's static fp32 result
+        assert err < 8.0, (seg.rel_path, err)
         if seg.hand_depth_m is None:
             assert hand.depth_source is DepthSource.INVALID
         else:

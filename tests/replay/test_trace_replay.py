@@ -115,3 +115,38 @@ def test_demo_with_the_real_gesture_stage_flies_the_whole_story():
     assert v["took_off"] and v["landed"]
     assert _events(rep, "hand_lost")
     assert any(c["kind"] == "velocity" for c in rep["commands"])
+
+
+def test_flight_plot_is_written_as_png(oracle_demo, tmp_path):
+    pytest.importorskip("matplotlib")
+    from app.replay import plot_flight
+
+    out = tmp_path / "flight.png"
+    plot_flight(oracle_demo.collector, oracle_demo.report, out, "demo")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+def test_replay_refuses_unknown_or_missing_files_clearly(tmp_path, capsys):
+    from app.cli import main
+
+    assert main(["replay", str(tmp_path / "none.jsonl"), "--fast"]) == 2
+    assert "no such file" in capsys.readouterr().err
+    odd = tmp_path / "notes.txt"
+    odd.write_text("hello")
+    assert main(["replay", str(odd), "--fast"]) == 2
+    assert "unknown recording type" in capsys.readouterr().err
+
+
+def test_corrupt_trace_mid_flight_hovers_then_lands(tmp_path):
+    """A recording that breaks mid-flight is an input loss: the defined safe path, not a crash."""
+    cfg = load_config(None)
+    lines = DEMO_TRACE.read_text().splitlines()
+    cut = tmp_path / "cut.jsonl"
+    cut.write_text("\n".join(lines[:700] + ["{this line is broken"] + lines[700:]) + "\n")
+    rep = run_replay(cut, cfg, fast=True, stages=oracle_stages(cfg, cut)).report
+    assert _events(rep, "source_error")
+    v = rep["vehicle"]
+    assert v["took_off"] and v["landed"]
+    err_t = _events(rep, "source_error")[0]["t"]
+    land = [c for c in rep["commands"] if c["kind"] == "land"]
+    assert land and land[0]["t"] - err_t == pytest.approx(cfg.safety.land_after_s, abs=1.0)

@@ -78,6 +78,7 @@ class Pilot:
     takeoff_delay_s: float = 2.0      # the vehicle reports takeoff_done this long after TAKEOFF
     land_delay_s: float = 3.0         # ... and land_done this long after LAND
     respond: bool = True              # reply to discrete commands at all
+    land_replies: bool = True         # False: LAND gets no reply (a link that cannot deliver it)
     frames: bool = True               # the input delivers frames/samples (False: the input goes stale)
     camera: bool = True               # False: a glove (samples arrive, no hand observations)
     sim: bool = False                 # fly the spine's SimVehicle (real dynamics) instead of scripted replies
@@ -147,7 +148,7 @@ class Pilot:
             for c in out.commands:
                 if c.kind == CommandKind.TAKEOFF:
                     self._scheduled.append((self.t + self.takeoff_delay_s, "takeoff_done"))
-                elif c.kind == CommandKind.LAND:
+                elif c.kind == CommandKind.LAND and self.land_replies:
                     self._scheduled.append((self.t + self.land_delay_s, "land_done"))
                 elif c.kind == CommandKind.EMERGENCY:
                     self._scheduled.append((self.t + DT_S, "emergency_stop"))

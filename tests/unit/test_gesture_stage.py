@@ -97,3 +97,20 @@ def test_shipped_model_recognises_every_canonical_pose_with_either_hand():
                 assert est.label == g, (g, hand, est)
     for g in NONE_POSES:
         assert stage.estimate(_obs(0.0, project(pose_landmarks(g)))).label == "NONE", g
+
+
+def test_corrupt_or_foreign_model_files_are_clear_model_errors(tmp_path):
+    bad = tmp_path / "bad.onnx"
+    bad.write_bytes(b"not an onnx file")
+    with pytest.raises(ModelError, match="train gestures"):
+        build_gesture_stage(_cfg(bad))
+    import onnx
+    from onnx import TensorProto, helper
+
+    graph = helper.make_graph([helper.make_node("Identity", ["x"], ["probabilities"])], "g",
+                              [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 3])],
+                              [helper.make_tensor_value_info("probabilities", TensorProto.FLOAT, [1, 3])])
+    foreign = tmp_path / "foreign.onnx"
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(foreign))
+    with pytest.raises(ModelError, match="metadata"):
+        build_gesture_stage(_cfg(foreign))

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 import pytest
 
@@ -165,9 +164,7 @@ def test_perception_config_validates_ranges_and_cross_field_rules():
         config_from_dict({"perception": {"presence_threshold": 1.5}})
 
 
-def test_detect_command_reports_unreadable_images_and_missing_models(tmp_path, capsys):
-    import json
-
+def test_detect_command_reports_missing_models(tmp_path, capsys):
     from app.cli import main
 
     bad = tmp_path / "not_an_image.jpg"

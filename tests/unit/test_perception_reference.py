@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from app.messages import Frame
-from tests.perception_support import (match_error_px, perception, reference_images, require_photos, swap)
+from tests.perception_support import (match_error_px, perception, reference, reference_images,
+                                      reference_sample, require_photos, swap)
 
-PER_SET = 16
+EVERY = 40  # every 40th of the 2329 photos: 58 images, the sets in proportion to their sizes
 MAX_MEAN_ERROR_PX = {"fp32": 0.5, "int8": 1.5}
 MATCH_RADIUS_PX = 40.0  # a hand farther than this from the reference is a different hand
 
@@ -27,8 +28,9 @@ def test_landmarks_match_mediapipe_and_recall_is_at_least_mediapipes(model, prec
     data = require_photos()
     p = perception(model, precision, static_image_mode=True)
     errors, handed_same, handed_total = [], 0, 0
+    per_set: dict[str, list[float]] = {}
     mp_found = ours_found = n = 0
-    for rel, ref in reference_images(model, PER_SET):
+    for rel, ref in reference_sample(model, EVERY):
         img = cv2.imread(str(data / rel), cv2.IMREAD_COLOR)
         if img is None:
             continue
@@ -42,13 +44,15 @@ def test_landmarks_match_mediapipe_and_recall_is_at_least_mediapipes(model, prec
             if m is None or m[0] > MATCH_RADIUS_PX:
                 continue
             errors.append(m[0])
+            per_set.setdefault(rel.split("/")[1], []).append(m[0])
             handed_total += 1
             # we report the person's own hand: MediaPipe's label swapped (unmirrored photos)
             handed_same += m[1].handedness == swap(rh["handedness"])
-    assert n >= 2 * PER_SET
-    assert errors, "no hand matched the reference"
+    assert n >= 50 and len(per_set) == 3
     mean = float(np.mean(errors))
     assert mean <= MAX_MEAN_ERROR_PX[precision], f"{model} {precision}: mean landmark error {mean:.3f} px"
+    if precision == "fp32":  # fp32 also holds in every photo set (int8 per set: docs/perception.md)
+        assert all(np.mean(v) <= MAX_MEAN_ERROR_PX["fp32"] for v in per_set.values()), per_set
     assert ours_found >= mp_found, f"recall: ours {ours_found}/{n}, MediaPipe {mp_found}/{n}"
     if precision == "fp32":
         assert handed_same == handed_total
@@ -58,7 +62,7 @@ def test_landmarks_match_mediapipe_and_recall_is_at_least_mediapipes(model, prec
 
 @pytest.mark.needs_models
 @pytest.mark.needs_data
-def test_detect_command_prints_the_documented_json(capsys):
+def test_detect_command_prints_the_documented_json(capsys, tmp_path):
     import json
 
     from app.cli import main
@@ -73,9 +77,19 @@ def test_detect_command_prints_the_documented_json(capsys):
     assert isinstance(doc, list) and [d["path"] for d in doc] == paths
     for d, rel in zip(doc, rels):
         assert set(d) == {"path", "width", "height", "hands"}
-        ref = reference_images("full", 2)
         assert d["hands"], rel
         h = d["hands"][0]
         assert set(h) == {"landmarks_px", "handedness", "score"}
         assert np.asarray(h["landmarks_px"]).shape == (21, 3)
         assert h["handedness"] in ("Left", "Right") and 0.5 <= h["score"] <= 1.0
+        mp_hand = reference("full")["images"][rel]["hands"][0]
+        err = np.linalg.norm(np.asarray(h["landmarks_px"])[:, :2] - np.asarray(mp_hand["landmarks_px"])[:, :2], axis=1)
+        assert err.mean() < 0.5
+        assert h["handedness"] == swap(mp_hand["handedness"]) and h["score"] == pytest.approx(mp_hand["score"], abs=0.01)
+    # an unreadable file: still one JSON list, an entry with an error, exit code 1
+    bad = tmp_path / "broken.jpg"
+    bad.write_bytes(b"not a jpeg")
+    assert main(["detect", str(bad), paths[0], "--precision", "fp32", "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc[0] == {"path": str(bad), "width": 0, "height": 0, "hands": [], "error": "cannot read image"}
+    assert len(doc[1]["hands"]) == 1

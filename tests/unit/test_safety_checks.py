@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import pytest
+
 from app.config.sections.safety import SafetyConfig
 from app.messages import Event, Telemetry, VehicleState
 from app.safety import events as ev
@@ -23,7 +25,9 @@ def test_hand_lost_then_long():
     assert run(c, 1.5, NO_HAND) == {ev.HAND_LOST}
     assert run(c, 11.0, NO_HAND) == {ev.HAND_LOST, ev.HAND_LOST_LONG}
     c.note_hand(11.1)
-    assert run(c, 11.1) == frozenset()
+    # The hand is back, but the landing was decided: hand_lost_long stays latched until disarmed.
+    assert run(c, 11.1) == {ev.HAND_LOST_LONG}
+    assert run(c, 12.0, disarmed=True) == frozenset()
 
 
 def test_no_hand_checks_on_the_ground_or_for_the_glove():
@@ -90,3 +94,75 @@ def test_latched_events_clear_only_when_disarmed():
     assert run(c, 1.0) == {ev.EMERGENCY_GESTURE, ev.VEHICLE_FAILSAFE}
     assert run(c, 100.0, last_input=100.0) == {ev.EMERGENCY_GESTURE, ev.VEHICLE_FAILSAFE}
     assert run(c, 101.0, disarmed=True) == frozenset()
+
+
+def test_every_hover_event_has_an_escalation_to_land():
+    from app.messages import Severity
+    from app.safety.table import SafetyTable
+
+    t = SafetyTable(SafetyConfig())
+    for name in ev.EVENT_NAMES:
+        if t.action_for(name) == Severity.HOVER:
+            assert name in ev.ESCALATIONS, f"{name} hovers but never escalates to land"
+    for long_name in ev.ESCALATED:
+        assert t.action_for(long_name) == Severity.LAND
+
+
+@pytest.mark.parametrize("name,hold", [
+    (ev.CONFIDENCE_LOW, dict(hand=HandStatus(True, 0.2, True), control=True)),
+    (ev.DEPTH_INVALID, dict(hand=HandStatus(True, 0.9, False), control=True)),
+    (ev.LINK_LOST, dict(tel=Telemetry(0.0, VehicleState.FLYING, link_ok=False))),
+])
+def test_a_persistent_condition_escalates_at_land_after_s_and_stays_latched(name, hold):
+    c = SafetyChecks(SafetyConfig(), hand_checks=True)
+    c.note_hand(0.0)
+    for i in range(300):           # 10 s at 30 Hz, the hand seen every tick
+        t = 20.0 + i / 30.0
+        c.note_hand(t)
+        got = run(c, t, **hold)
+        assert got == {name}, (t, got)
+    t = 30.0
+    c.note_hand(t)
+    assert run(c, t, **hold) == {name, ev.ESCALATIONS[name]}
+    c.note_hand(t + 0.1)
+    assert run(c, t + 0.1) == {ev.ESCALATIONS[name]}          # latched: the land decision stands
+    assert run(c, t + 0.2, disarmed=True) == frozenset()
+
+
+def test_a_flicker_does_not_restart_the_land_timer_but_a_real_recovery_does():
+    c = SafetyChecks(SafetyConfig(), hand_checks=True)
+    low, good = HandStatus(True, 0.2, True), HandStatus(True, 0.9, True)
+    t = 0.0
+    for i in range(int(10.0 * 30)):                 # one good frame in three for 10 s
+        t = i / 30.0
+        c.note_hand(t)
+        run(c, t, good if i % 3 == 2 else low, control=True)
+    c.note_hand(10.0)
+    assert ev.CONFIDENCE_LOW_LONG in run(c, 10.0, low, control=True)
+    # A clear spell of escalation_clear_s (0.5 s) restarts the timer.
+    c = SafetyChecks(SafetyConfig(), hand_checks=True)
+    for i in range(int(12.0 * 30)):
+        t = i / 30.0
+        c.note_hand(t)
+        clear = 140 <= i < 160                      # 0.67 s of good frames around t = 5 s
+        got = run(c, t, good if clear else low, control=True)
+        assert ev.CONFIDENCE_LOW_LONG not in got, t
+    assert ev.CONFIDENCE_LOW_LONG in run(c, 160 / 30.0 + 10.0, low, control=True)
+
+
+def test_sustained_lag_escalates_from_the_start_of_the_lag():
+    c = SafetyChecks(SafetyConfig(), hand_checks=False)
+    c.on_event(Event(1.0, "lagging"))
+    assert run(c, 10.99) == {ev.LOOP_LAGGING, ev.LOOP_LAGGING_SUSTAINED}
+    assert run(c, 11.0) == {ev.LOOP_LAGGING, ev.LOOP_LAGGING_SUSTAINED, ev.LOOP_LAGGING_LONG}
+
+
+def test_hover_backstop_latches_once_and_not_on_the_ground():
+    c = SafetyChecks(SafetyConfig(), hand_checks=False)
+    assert not c.hover_persisted(0.0, True)
+    assert not c.hover_persisted(5.0, True)
+    assert not c.hover_persisted(5.3, False)        # a gap shorter than escalation_clear_s
+    assert c.hover_persisted(10.0, True)
+    assert not c.hover_persisted(10.1, True)        # already latched
+    assert ev.HOVER_LONG in run(c, 10.1)
+    assert run(c, 10.2, disarmed=True) == frozenset()

@@ -6,6 +6,12 @@ vehicle's takeoff_done, THUMBS_UP and its countdown, a neutral pose), then stepp
 30 Hz with a moving synthetic hand (app.handmodel, sinusoidal roll/pitch/yaw/depth plus 2 mm
 landmark noise, precomputed so only the controller is timed). Also timed alone: hand_angles,
 the filter chain, and a Command-mode step without an observation. Target: ≤ 0.2 ms per step.
+
+Then the frame-arrival → command latency through the real loop: the bundled demo trace (or
+--trace) replayed --replay-runs times through app.loop.ControlLoop (ReplayClock, the configured
+gesture stage, the simulated vehicle), measured from the moment source.poll() hands the tick's
+frames to the loop to the moment the tick's last vehicle.send() returns (app/control/latency.py
+explains the points and what they leave out); p50/p99 over every tick that had both.
 Wall-clock timing (perf_counter_ns) and, for the controller step, the thread's CPU time
 (thread_time_ns: excludes time the scheduler gave to other processes, so its p99 is the code's
 own tail on a busy host); medians and p99 in microseconds.
@@ -25,6 +31,10 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=20000, help="timed controller steps (default 20000)")
     parser.add_argument("--filter", choices=("window_ema", "one_euro", "none"), default="window_ema",
                         help="filter kind to time (default window_ema)")
+    parser.add_argument("--trace", default=None,
+                        help="hand trace / recording for the frame → command latency (default: the bundled demo)")
+    parser.add_argument("--replay-runs", type=int, default=3,
+                        help="replays of the trace for the latency (default 3; 0 skips it)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
@@ -132,12 +142,37 @@ def main(args: argparse.Namespace) -> int:
               "filter_chain": _stats_us(filt_ns), "command_mode_step_no_observation": _stats_us(idle_ns),
               "velocity_ticks_fraction": round(moving / args.steps, 3), "target_us": 200.0,
               "meets_target": _stats_us(ns)["p50_us"] <= 200.0}
+    runs = int(getattr(args, "replay_runs", 3) or 0)
+    if runs > 0:
+        from app.control.latency import replay_latency
+        from app.wiring import DEMO_TRACE
+
+        trace = getattr(args, "trace", None) or DEMO_TRACE
+        print(f"replaying {trace} {runs}x through the loop for the frame → command latency ...", file=sys.stderr)
+        lat = replay_latency(trace, cfg, runs=runs)
+        result["frame_to_command"] = lat
+        if lat["n"] == 0:
+            print("handpilot bench control: no tick had both a frame and a command", file=sys.stderr)
+            return 1
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         for k, v in result.items():
+            if k == "frame_to_command":
+                continue
             if isinstance(v, dict):
                 print(f"{k:36s} p50 {v['p50_us']:8.1f} us   p99 {v['p99_us']:8.1f} us   mean {v['mean_us']:8.1f} us")
             else:
                 print(f"{k:36s} {v}")
+        lat = result.get("frame_to_command")
+        if lat:
+            print(f"{'frame_to_command (wall)':36s} p50 {lat['p50_us']:8.1f} us   p99 {lat['p99_us']:8.1f} us   "
+                  f"mean {lat['mean_us']:8.1f} us   (n {lat['n']}, {lat['runs']} replays)")
+            print(f"{'frame_to_command (loop thread CPU)':36s} p50 {lat['cpu_p50_us']:8.1f} us   "
+                  f"p99 {lat['cpu_p99_us']:8.1f} us")
+            print("  from: source.poll() returns the tick's frames to the loop (then perception if frames, "
+                  "operator choice,\n        gesture stage, controller.step)\n"
+                  "  to:   the tick's last vehicle.send() returns (vehicle.poll and observers not counted)\n"
+                  "  not included: waiting for the tick in a live run (<= 1 period), camera latency, "
+                  "the link's wire pacing")
     return 0

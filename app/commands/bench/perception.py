@@ -183,7 +183,6 @@ def main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import cv2
-    import numpy as np
     import onnxruntime as ort
 
     from app.config.sections.perception import PerceptionConfig

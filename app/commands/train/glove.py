@@ -63,7 +63,7 @@ def main(args: argparse.Namespace) -> int:
     export_onnx(rec, fs.by_scale[1.0].shape[1], out / "recognition.onnx")
     # 200 Hz subjects only: the U-format subjects look sampled near 110 Hz (FORMAT.md §2)
     z_subjects = sorted({r.info.subject for r in recs if r.framing is not None and r.framing.value == "Z"})
-    motion_templates(data, params, z_subjects or None).save(out / "motion_templates.npz")
+    motion_templates(data, params, z_subjects or None, recognizer=rec).save(out / "motion_templates.npz")
     train_s = time.perf_counter() - t0
     subjects = sorted({int(s) for s in data.subject})
     manifest = write_manifest(out, params, {

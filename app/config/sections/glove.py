@@ -43,7 +43,7 @@ class GloveConfig:
                                      doc="HF then a direction within this time forms one combined gesture (HF+LD)")
     calibration_still_s: float = setting(1.0, unit="s", min=0.2, max=30.0,
                                          doc="rest calibration: still time needed at start-up to measure gyro offsets")
-    calibration_still_std_deg_s: float = setting(3.0, unit="deg/s", min=0.1, max=50.0,
+    calibration_still_std_deg_s: float = setting(10.0, unit="deg/s", min=0.1, max=50.0,
                                                  doc="rest calibration: a block is still when every gyro channel's std is below this")
     gap_reset_s: float = setting(0.25, unit="s", min=0.02, max=10.0,
                                  doc="a gap in the samples longer than this restarts filter and segmenter (not calibration)")

@@ -16,7 +16,13 @@ ACTION_NAMES = ("none", "warn", "refuse_commands", "hover", "land", "stop_motors
 class SafetyConfig:
     hover_after_s: float = setting(0.5, unit="s", min=0.05, max=5.0, doc="hand lost / input stale → hover")
     land_after_s: float = setting(10.0, unit="s", min=1.0, max=14.0,
-                                  doc="still lost → land (must stay below the Tello's 15 s auto-land)")
+                                  doc="any hover-causing condition still there this long after it began → land "
+                                      "(hand lost, input stale, confidence low, depth invalid, lagging, link lost; "
+                                      "below the Tello's 15 s auto-land)")
+    escalation_clear_s: float = setting(0.5, unit="s", min=0.0, max=5.0,
+                                        doc="a hover-causing condition (confidence_low, depth_invalid, link_lost, "
+                                            "a safety hover) must stay clear this long before its land timer "
+                                            "restarts: a flicker must not postpone the landing for ever")
     min_confidence: float = setting(0.5, min=0.0, max=1.0,
                                     doc="operator hand score below this in Control mode → confidence_low")
     hand_checks: str = setting("auto", choices=("auto", "on", "off"),
@@ -44,7 +50,7 @@ class SafetyConfig:
                                           doc="slew-rate limit of the yaw rate away from zero")
 
     def check(self) -> None:
-        from app.safety.events import EVENT_NAMES
+        from app.safety.events import ESCALATED, EVENT_NAMES
 
         if self.land_after_s <= self.hover_after_s:
             raise ValueError(f"land_after_s ({self.land_after_s}) must exceed hover_after_s ({self.hover_after_s})")
@@ -53,6 +59,9 @@ class SafetyConfig:
                 raise ValueError(f"actions.{name}: unknown safety event; known: {', '.join(EVENT_NAMES)}")
             if action not in ACTION_NAMES:
                 raise ValueError(f"actions.{name}: {action!r} is not an action; use one of {', '.join(ACTION_NAMES)}")
+            if name in ESCALATED and action not in ("land", "stop_motors"):
+                raise ValueError(f"actions.{name}: {action!r} would leave the drone hovering for ever; an "
+                                 f"escalation must be land (or stop_motors)")
             if action == "stop_motors" and not self.allow_stop_motors:
                 raise ValueError(f"actions.{name}: stop_motors needs allow_stop_motors: true (the drone falls)")
         if self.emergency_stop_motors and not self.allow_stop_motors:

@@ -67,6 +67,9 @@ class TelloConfig:
     climb_to_takeoff_height: bool = setting(True, doc="after `takeoff` (the Tello stops at about 0.8 m), climb "
                                                       "with `up` to vehicle.takeoff_height_m when 20 cm or more short")
     battery_low_pct: float = setting(20.0, unit="%", min=0.0, max=100.0, doc="battery_low event at or below this")
+    rc_thread_nice: int = setting(-5, min=-20, max=0,
+                                  doc="nice value of the rc pacer thread (Linux; below 0 needs CAP_SYS_NICE, "
+                                      "otherwise it is left as is): keeps the stream steady on a busy board")
 
     def check(self) -> None:
         import ipaddress
