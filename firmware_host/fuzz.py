@@ -92,6 +92,12 @@ def make_case(rng: np.random.Generator) -> tuple[bytes, list[tuple[int, ...]], i
 
 
 def check_case(rng: np.random.Generator, stream: bytes, vals, must_from: int | None, framing: Framing) -> str:
+    """'' when every invariant holds, else what broke."""
+    return check_case_frames(rng, stream, vals, must_from, framing)[0]
+
+
+def check_case_frames(rng: np.random.Generator, stream: bytes, vals, must_from: int | None,
+                      framing: Framing) -> tuple[str, int]:
     dec = GloveDecoder(None if rng.random() < 0.5 else framing, max_buffer_bytes=8192)
     out = []
     i = 0
@@ -100,22 +106,21 @@ def check_case(rng: np.random.Generator, stream: bytes, vals, must_from: int | N
         out += dec.feed(stream[i:i + n])
         i += n
         if len(dec._buf) > 4 * 8192:
-            return "buffer unbounded"
+            return "buffer unbounded", len(out)
     out += dec.flush()
     st = dec.stats
-    check_case.frames = len(out)  # type: ignore[attr-defined]
     if st.frames != len(out) or st.bytes_in != len(stream):
-        return "stats inconsistent"
+        return "stats inconsistent", len(out)
     for f in out:
         fb = encode_frame(f.counter, f.values, f.framing)
         if not _valid(fb, f.framing) or stream[f.stream_offset:f.stream_offset + len(fb)] != fb:
-            return f"emitted a frame not present in the stream at offset {f.stream_offset}"
+            return f"emitted a frame not present in the stream at offset {f.stream_offset}", len(out)
     if must_from is not None and must_from < len(vals):
         got = [f.values for f in out]
         want = vals[must_from:]
         if got[-len(want):] != want:
-            return f"intact frames after the damage not recovered ({len(want)} expected)"
-    return ""
+            return f"intact frames after the damage not recovered ({len(want)} expected)", len(out)
+    return "", len(out)
 
 
 def run_fuzz(n_cases: int, seed: int = 0, progress=None) -> FuzzReport:
@@ -124,12 +129,12 @@ def run_fuzz(n_cases: int, seed: int = 0, progress=None) -> FuzzReport:
     for c in range(n_cases):
         stream, vals, must_from, framing = make_case(rng)
         try:
-            err = check_case(rng, stream, vals, must_from, framing)
+            err, n_frames = check_case_frames(rng, stream, vals, must_from, framing)
         except Exception as exc:  # a crash is the failure this exists to find
-            err = f"raised {type(exc).__name__}: {exc}"
+            err, n_frames = f"raised {type(exc).__name__}: {exc}", 0
         rep.cases += 1
         rep.bytes += len(stream)
-        rep.frames += getattr(check_case, "frames", 0)
+        rep.frames += n_frames
         if err:
             rep.failures += 1
             if not rep.first_failure:

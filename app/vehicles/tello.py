@@ -19,6 +19,9 @@ What the loop sees (the Vehicle contract in app/vehicles/base.py):
       blind, and still leaves the drone's own 15 s auto-land as the backstop if `land` is lost.
   While flying, the rc stream is also the keepalive: the Tello lands by itself 15 s after the last
   command, and every rc packet counts as one.
+- TAKEOFF → `takeoff` (the Tello stops at ~0.8 m), then `up N` to `vehicle.takeoff_height_m`
+  (`climb_to_takeoff_height`); takeoff_done when both are answered. The pacer thread runs at a
+  better nice value (`rc_thread_nice`, where allowed) so a busy board delays it less.
 - HOVER → rc 0 0 0 0 (and `stop` once when hover starts, `stop_on_hover`). EMERGENCY → `emergency`
   (sent three times back to back: it has no reply and UDP may drop one), and nothing else ever
   sends it.

@@ -122,3 +122,36 @@ def test_throttle_is_monotonic_in_depth_inside_the_live_band(d, step):
         return
     f = lambda x: channels_from_pose(PoseAngles(0, 0, 0, x), c).throttle_norm
     assert f(d) < f(hi)
+
+
+# Any mix of unusable input, tick after tick: the hand gone, a low score, no depth, NaN landmarks,
+# or no new frame at all. Whatever the order (each cause alone may last less than land_after_s),
+# the drone hovers from the first such tick and a LAND goes out by land_after_s after the first
+# safety hover (the hand-lost hover starts hover_after_s late), never a velocity in between.
+UNUSABLE = ("gone", "low", "nodepth", "nan", "skip")
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(UNUSABLE), min_size=330, max_size=330))
+def test_any_mix_of_unusable_input_hovers_at_once_then_lands(kinds):
+    p = flying_in_control()
+    p.show(pitch_deg=30).run(0.5)
+    assert p.moving()
+    t0 = p.t
+    for i, kind in enumerate(["gone"] + kinds[1:]):
+        p.frames = kind != "skip"
+        if kind == "gone":
+            p.hide()
+        elif kind == "low":
+            p.show(pitch_deg=30, score=0.1)
+        elif kind == "nodepth":
+            p.show(pitch_deg=30, depth_valid=False)
+        elif kind == "nan":
+            p.show(pitch_deg=math.nan)
+        p.tick()
+        if p.first(CommandKind.LAND, since=t0) is not None:
+            break
+    assert p.moving(since=t0) == []
+    t_land = p.first(CommandKind.LAND, since=t0)
+    land_by = t0 + CFG.safety.hover_after_s + CFG.safety.land_after_s + 2 / 30.0
+    assert t_land is not None and t_land <= land_by, (t_land, land_by)

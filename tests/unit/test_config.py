@@ -89,7 +89,7 @@ def test_shipped_default_yaml_matches_the_dataclass_defaults():
 
     from app.config import config_to_dict
 
-    hint = "app/config/default.yaml is out of date: run `handpilot config show --defaults > app/config/default.yaml`"
+    hint = "app/config/default.yaml is out of date: run `handpilot config show --update`"
     written = yaml.safe_load(DEFAULT_YAML.read_text())
     assert written == config_to_dict(AppConfig()), hint
     assert load_config(DEFAULT_YAML) == AppConfig(), hint

@@ -57,3 +57,44 @@ def test_eval_command_on_label_folders_of_real_photos(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["n"] + out["no_hand"]["n"] == 8
     assert set(out["per_class"]) <= {"FIVE", "NONE"}
+
+
+def test_landmark_cache_round_trips_and_keys_on_the_photo_and_the_models(tmp_path):
+    import numpy as np
+
+    from app.config import AppConfig
+    from app.gestures.photos import LandmarkCache, _key
+
+    cache = LandmarkCache(tmp_path)
+    lm = np.arange(63, dtype=float).reshape(21, 3) / 7
+    cache.put("a", lm, "Right")
+    cache.put("b", None, "")
+    cache.save()
+    again = LandmarkCache(tmp_path)
+    assert np.allclose(again.get("a")["landmarks"], lm, atol=1e-3) and again.get("b")["landmarks"] is None
+    photo = tmp_path / "p.jpg"
+    photo.write_bytes(b"x")
+    pcfg = AppConfig().perception
+    assert _key(photo, pcfg, "m1") != _key(photo, pcfg, "m2")      # rebuilt perception models
+    k = _key(photo, pcfg, "m1")
+    photo.write_bytes(b"xy")
+    assert _key(photo, pcfg, "m1") != k                              # a changed photo
+
+
+def test_shared_photo_labels_follow_the_documented_mapping_and_split():
+    from app.gestures.datasets import list_photos
+    from tests.conftest import require_data
+
+    root = require_data("photos").parent
+    photos = list_photos(root)
+    by = {}
+    for p in photos:
+        by.setdefault((p.source, p.cls), set()).add(p.label)
+    assert by[("sign-language-digits", "6")] == {"THREE"} and by[("sign-language-digits", "0")] == {"NONE"}
+    assert by[("asl-letters", "F")] == {"OK"} and by[("asl-letters", "K")] == {"NONE"}
+    yolo = [p for p in photos if p.source == "hand-gesture-yolov8"]
+    assert {p.split for p in yolo if "/valid/" in str(p.path)} == {"heldout"}
+    assert {p.split for p in yolo if "/train/" in str(p.path)} == {"train"}
+    assert {p.split for p in photos if p.source == "asl-letters"} == {"heldout"}
+    digits = [p for p in photos if p.source == "sign-language-digits"]
+    assert 0.4 < sum(p.split == "heldout" for p in digits) / len(digits) < 0.6

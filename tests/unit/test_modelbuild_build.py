@@ -133,3 +133,23 @@ def test_rebuild_after_tampering_restores_the_artifact(built_root):
     assert not all(s.ok for s in mf.check_artifacts(root))
     report = build(root, wheel=cached_wheel(), progress=lambda s: None)
     assert report.ok and all(s.ok for s in mf.check_artifacts(root))
+
+
+def test_build_command_is_a_no_op_when_everything_matches(tmp_path, capsys):
+    from app.cli import main
+
+    root = _fake_root(tmp_path, {"a.onnx": b"A" * 10})
+    assert main(["models", "build", "--models-dir", str(root), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out == {"ok": True, "rebuilt": False, "artifacts": [{"file": "a.onnx", "ok": True, "reason": "ok"}]}
+
+
+def test_build_command_names_a_missing_build_dependency(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    from app.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "onnx" else real(name, *a))
+    assert main(["models", "build", "--models-dir", str(tmp_path / "empty"), "--offline"]) == 2
+    assert "needs the Python package 'onnx'" in capsys.readouterr().err

@@ -21,6 +21,18 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the build result as JSON on stdout")
 
 
+def _require_build_deps() -> None:
+    """onnx and flatbuffers are build-time only (the board needs neither): name them if missing."""
+    import importlib.util
+
+    from app.errors import OptionalDependencyMissing
+
+    for module, package in (("onnx", "onnx"), ("flatbuffers", "flatbuffers")):
+        if importlib.util.find_spec(module) is None:
+            raise OptionalDependencyMissing(package, "`handpilot models build`",
+                                            "pip install 'handpilot[models]' (onnx, flatbuffers)")
+
+
 def main(args: argparse.Namespace) -> int:
     import json
 
@@ -38,6 +50,7 @@ def main(args: argparse.Namespace) -> int:
             if args.json:
                 print(json.dumps({"ok": True, "rebuilt": False, "artifacts": [s.as_dict() for s in status]}, indent=1))
             return 0
+    _require_build_deps()
     report = build(root, wheel=args.wheel, offline=args.offline, update_manifest=args.update_manifest)
     for line in report.mismatches:
         print(f"[models build] MISMATCH {line}", file=sys.stderr)
