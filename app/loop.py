@@ -162,6 +162,7 @@ class ControlLoop:
         self._controller_failed_since: float | None = None
         self._loop_landed = False
         self._source_failed = False
+        self._source_failed_at: float | None = None
         self._stop_requested = False
         self._source_finished_at: float | None = None
         self.last_status: ControllerStatus | None = None
@@ -230,6 +231,7 @@ class ControlLoop:
             items = self.source.poll(now_s)
         except SourceError as exc:
             self._source_failed = True
+            self._source_failed_at = now_s
             log.error("input source failed: %s", exc)
             events.append(Event(now_s, "source_error", SOURCE, {"reason": str(exc)}))
             return []
@@ -297,8 +299,8 @@ class ControlLoop:
         """Connect, open, tick until the source ends and the vehicle is down (or the tail runs out),
         a stop is requested, or `max_duration_s` passes."""
         t0 = self.clock.now_s()
-        self.vehicle.connect(t0)
         try:
+            self.vehicle.connect(t0)
             self.source.open(t0)
             try:
                 for obs in self.observers:
@@ -314,9 +316,10 @@ class ControlLoop:
                     self.rate.advance(self.clock.now_s())
                     if max_duration_s is not None and now - t0 >= max_duration_s:
                         break
-                    ended_at = self._source_finished_at
-                    if self._source_failed and self.source.finished:
-                        ended_at = ended_at if ended_at is not None else now
+                    # A failed source (unplugged camera) ends the run like the end of a
+                    # recording: once the vehicle is down, there is nothing left to fly with.
+                    ended_at = self._source_finished_at if self._source_finished_at is not None \
+                        else self._source_failed_at
                     if ended_at is not None:
                         if now - ended_at >= self.tail_s:
                             log.warning("replay tail of %.1f s over; the vehicle is still %s", self.tail_s,

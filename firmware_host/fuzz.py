@@ -115,7 +115,10 @@ def check_case_frames(rng: np.random.Generator, stream: bytes, vals, must_from: 
         fb = encode_frame(f.counter, f.values, f.framing)
         if not _valid(fb, f.framing) or stream[f.stream_offset:f.stream_offset + len(fb)] != fb:
             return f"emitted a frame not present in the stream at offset {f.stream_offset}", len(out)
-    if must_from is not None and must_from < len(vals):
+    # A lone last frame after the damage has nothing after it to confirm it: flush() takes it on
+    # its checksum alone, and in the Z framing a run of 0x5A bytes can offer an earlier false header
+    # that passes by chance (PROTOCOL.md §2). Recovery is promised from two frames on.
+    if must_from is not None and len(vals) - must_from >= 2:
         got = [f.values for f in out]
         want = vals[must_from:]
         if got[-len(want):] != want:

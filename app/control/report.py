@@ -29,7 +29,9 @@ DISCRETE = ("takeoff", "land", "arm", "disarm", "emergency")
 # Events worth a marker on the states plot (the rest are in the report's event list).
 MARKED_EVENTS = {"hand_lost", "hand_lost_long", "input_stale", "input_stale_long", "confidence_low", "depth_invalid",
                  "loop_lagging", "loop_lagging_sustained", "link_lost", "battery_low", "geofence",
-                 "emergency_gesture", "vehicle_failsafe", "takeoff_timeout", "countdown_start", "countdown_end",
+                 "emergency_gesture", "vehicle_failsafe", "takeoff_timeout", "confidence_low_long",
+                 "depth_invalid_long", "loop_lagging_long", "link_lost_long", "hover_long",
+                 "countdown_start", "countdown_end",
                  "countdown_cancelled", "prefix_timeout", "gesture_accepted", "control_engaged", "speed_level"}
 
 

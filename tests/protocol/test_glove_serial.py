@@ -134,3 +134,34 @@ def test_missing_port_keeps_retrying_without_raising():
     time.sleep(0.15)
     tr.close()
     assert not tr.connected and tr.stats.open_failures >= 2 and tr.take() == []
+
+
+def test_cli_replay_prints_the_pty_path_and_paces_the_recording(tmp_path):
+    import subprocess
+    import sys
+
+    import serial
+
+    from firmware_host.recording import write_recording
+
+    emu = GloveEmulator(seed=5, use_default_templates=False).rest(1.0)
+    rec = tmp_path / "r.glv"
+    write_recording(rec, emu.chunks())
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "glove", "replay", str(rec), "--pty", "--wait-s", "0.5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        path = proc.stdout.readline().strip()
+        assert path.startswith("/dev/pts/"), proc.stderr.read()
+        port = serial.Serial(path, 460800, timeout=0.1)
+        dec = GloveDecoder()
+        frames, t0 = [], time.monotonic()
+        while time.monotonic() - t0 < 10 and len(frames) < emu.n_samples - 1:
+            frames += dec.feed(port.read(4096))
+        elapsed = time.monotonic() - t0
+        port.close()
+        assert proc.wait(10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert len(frames) >= emu.n_samples - 1
+    assert elapsed > 0.6  # 0.5 s wait + ~1 s of paced frames, not an instant dump

@@ -11,7 +11,7 @@ import math
 
 import pytest
 
-from app.messages import CommandKind, Telemetry, VehicleState
+from app.messages import CommandKind
 from tests.scenario.pilot import DT_S, Pilot, flying_telemetry
 
 H, L, V = CommandKind.HOVER, CommandKind.LAND, CommandKind.VELOCITY

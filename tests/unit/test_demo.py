@@ -37,3 +37,19 @@ def test_demo_command_flies_and_lands(capsys):
     assert "took off: yes, landed: yes" in out
     assert "synthetic" in out
     assert "hand lost → hover" in out
+
+
+def test_soak_bench_reports_memory_and_step_times(capsys, tmp_path):
+    """A 3-second soak: the structure of its result (its numbers are the benchmark's, not a test's)."""
+    import json
+
+    from app.cli import main
+
+    out = tmp_path / "soak.json"
+    assert main(["bench", "soak", "--minutes", "0.05", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["steps"] > 100
+    assert res["rss_kib"]["start"] > 0 and res["rss_kib"]["end"] > 0
+    assert set(res["step_ms"]) == {"p50", "p99", "max"}
+    assert res["commands"]  # it flew something
+    json.loads(capsys.readouterr().out)

@@ -17,7 +17,7 @@ pytest.importorskip("sklearn")
 pytest.importorskip("skl2onnx")
 
 
-def _write_fake_dataset(root: Path, subjects=(1, 2), trials=2, with_templates=True) -> None:
+def _write_fake_dataset(root: Path, subjects=(1, 2), trials=1, with_templates=True) -> None:
     for s in subjects:
         d = root / f"Subject{s}" / "session1"
         d.mkdir(parents=True)

@@ -221,11 +221,13 @@ def test_source_failure_is_an_event_and_the_loop_goes_on():
 
     ctl = RecordingController()
     loop, obs, _, _ = make_loop(Broken(), ctl, LabelGestures())
-    loop.run(max_duration_s=5.0)
+    loop.run(max_duration_s=60.0)
     errs = [e for h in obs.healths for e in h.events if e.type == "source_error"]
     assert len(errs) == 1 and "unplugged" in errs[0].detail["reason"]
     assert ctl.landing  # the controller saw the input go stale and landed
-    assert obs.healths[-1].t_s == pytest.approx(105.0, abs=0.05)
+    # ...and the run ended once the vehicle was down, long before the 60 s limit.
+    assert obs.healths[-1].telemetry.state is VehicleState.LANDED
+    assert obs.healths[-1].t_s < 100.0 + 15.0
 
 
 class SteppingStopwatch:

@@ -131,3 +131,24 @@ def test_unreadable_logs_are_clear_errors(tmp_path):
 
     with pytest.raises(SourceError):
         McapSource(bad)
+
+
+def test_glove_samples_round_trip_and_replay(tmp_path):
+    from app.messages import GloveSample
+
+    path = tmp_path / "g.mcap"
+    rng = np.random.default_rng(3)
+    sent = [GloveSample(i / 200, i, rng.normal(0, 1, (6, 3)), rng.normal(0, 50, (6, 3))) for i in range(40)]
+    with SessionWriter(path, live=False) as w:
+        for s in sent:
+            w.put(r.T_GLOVE, s.t_s, s)
+    src = McapSource(path)
+    assert src.kind == "glove"
+    src.open(0.0)
+    try:
+        got = src.poll(1.0)
+    finally:
+        src.close()
+    assert [g.counter for g in got] == list(range(40))
+    assert np.allclose(got[7].accel_g, sent[7].accel_g, atol=1e-5)
+    assert np.allclose(got[7].gyro_deg_s, sent[7].gyro_deg_s, atol=1e-4)

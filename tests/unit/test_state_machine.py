@@ -223,3 +223,43 @@ def test_prefix_times_out():
     sm.on_gesture(2.5, "ONE", Severity.NONE)
     cmds, events = sm.drain()
     assert cmds == [] and [e.type for e in events] == ["prefix_started", "prefix_timeout", "gesture_ignored"]
+
+
+# A land decision that stands (a latched escalation: the worst action stays `land`) against every
+# vehicle reply, in every state: the machine ends in `landing` with a LAND on its way, or on the
+# ground. (state, vehicle event) → (state after the tick, commands). Written out by hand:
+AIR = ("taking_off", "flying_command", "flying_control")
+REPLIES = VEHICLE_EVENTS + ("none",)
+DOWN = ("land_done", "disarmed", "emergency_stop")       # the vehicle says it is down / stopped
+LATCHED_LAND = {
+    # in the air: LAND now, whatever the reply, unless the vehicle says it is down already
+    **{(s, e): ("landing", (L,)) for s in AIR for e in REPLIES if e not in DOWN},
+    **{(s, e): ("disarmed", ()) for s in AIR for e in DOWN},
+    ("taking_off", "takeoff_failed"): ("disarmed", ()),   # never left the ground
+    # landing: keep landing; the link could not deliver the LAND (land_failed, command_failed(land)):
+    # back to flying and LAND again in the same tick
+    **{("landing", e): ("landing", ()) for e in REPLIES if e not in DOWN},
+    ("landing", "land_failed"): ("landing", (L,)),
+    ("landing", "command_failed"): ("landing", (L,)),
+    **{("landing", e): ("disarmed", ()) for e in DOWN},
+    # armed on the ground: land means disarm
+    **{("armed", e): ("disarmed", (DA,)) for e in REPLIES},
+    ("armed", "disarmed"): ("disarmed", ()), ("armed", "emergency_stop"): ("disarmed", ()),
+    # disarmed: nothing to do, unless the vehicle says it armed (then disarm it again)
+    **{("disarmed", e): ("disarmed", ()) for e in REPLIES},
+    ("disarmed", "armed"): ("disarmed", (DA,)),
+}
+
+
+def test_the_latched_land_table_is_complete():
+    assert set(LATCHED_LAND) == set(itertools.product(STATES, REPLIES))
+
+
+@pytest.mark.parametrize("state,event", list(itertools.product(STATES, REPLIES)))
+def test_a_standing_land_decision_against_every_vehicle_reply(state, event):
+    sm = make_machine(state)
+    if event != "none":
+        sm.on_vehicle_event(Event(1.0, event, "vehicle", {"command": "land"} if event == "command_failed" else {}))
+    sm.apply_safety(1.0, Severity.LAND)
+    cmds = sm.drain()[0]
+    assert (name_of(sm), tuple(cmds)) == LATCHED_LAND[(state, event)]

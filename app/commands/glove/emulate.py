@@ -20,6 +20,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rest-s", type=float, default=2.0, help="stillness after each gesture (s)")
     parser.add_argument("--lead-in-s", type=float, default=2.0, help="stillness at the start, for calibration (s)")
+    parser.add_argument("--linger-s", type=float, default=1.0,
+                        help="keep the pty open this long after the last byte so the reader can drain it")
     parser.add_argument("--wait-s", type=float, default=0.0, help="with --pty: wait before playing")
 
 
@@ -68,6 +70,7 @@ def main(args: argparse.Namespace) -> int:
             if args.wait_s > 0:
                 clock.sleep_until(clock.now_s() + args.wait_s)
             PtyReplayer(master, clock).play(chunks)
+            clock.sleep_until(clock.now_s() + args.linger_s)  # let the reader drain the last bytes
         finally:
             close_pty(master)
     return 0

@@ -15,6 +15,8 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="create a pseudo-terminal and print its path (the only output kind so far)")
     parser.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1.0)")
     parser.add_argument("--loop", type=int, default=1, metavar="N", help="play N times (default 1)")
+    parser.add_argument("--linger-s", type=float, default=1.0,
+                        help="keep the pty open this long after the last byte so the reader can drain it")
     parser.add_argument("--wait-s", type=float, default=0.0,
                         help="wait this long after printing the path before playing (time to open the port)")
     parser.add_argument("--link", type=Path, default=None, help="also make a symlink with this name to the pty")
@@ -63,6 +65,8 @@ def main(args: argparse.Namespace) -> int:
                                                     f"pulses {list(c.pulses_ms)}", file=sys.stderr, flush=True))
         for _ in range(max(1, args.loop)):
             rep.play(chunks, progress)
+        # closing the master discards what the reader has not taken yet: give it time to drain
+        clock.sleep_until(clock.now_s() + args.linger_s)
         print(f"done: {rep.stats.bytes_written} bytes written, {rep.stats.bytes_dropped} dropped "
               f"(nobody reading), {len(rep.stats.haptic)} haptic commands received", file=sys.stderr)
     finally:
