@@ -201,12 +201,16 @@ class ControlLoop:
         for cmd in commands:
             try:
                 self.vehicle.send(cmd)
-            except VehicleError as exc:
+            except Exception as exc:  # VehicleError, or a link bug: reported, never a crash mid-flight
+                if not isinstance(exc, VehicleError):
+                    log.error("vehicle link failed on %s: %r", cmd.kind.value, exc)
                 events.append(Event(now_s, "command_failed", SOURCE, {"command": cmd.kind.value, "reason": str(exc)}))
                 self._pending_events.append(events[-1])
         try:
             vehicle_events = self.vehicle.poll(now_s)
-        except VehicleError as exc:
+        except Exception as exc:
+            if not isinstance(exc, VehicleError):
+                log.error("vehicle link poll failed: %r", exc)
             vehicle_events = [Event(now_s, "link_lost", SOURCE, {"reason": str(exc)})]
         events.extend(vehicle_events)
         self._pending_events.extend(vehicle_events)
@@ -288,6 +292,18 @@ class ControlLoop:
             return []
         return [VehicleCommand(now_s, CommandKind.HOVER)]
 
+    def _notify(self, health: LoopHealth) -> None:
+        """Observers (HUD, recorder, watchdog) must not be able to crash the flight: an observer
+        that raises is reported once and detached."""
+        for obs in list(self.observers):
+            try:
+                obs.on_step(health)
+            except Exception as exc:
+                log.error("observer %s failed and is detached: %r", type(obs).__name__, exc)
+                self.observers.remove(obs)
+                self._pending_events.append(Event(health.t_s, "observer_error", SOURCE,
+                                                  {"observer": type(obs).__name__, "reason": repr(exc)}))
+
     # --- the run ------------------------------------------------------------------------------
     def _on_ground(self) -> bool:
         try:
@@ -311,8 +327,7 @@ class ControlLoop:
                     self.clock.sleep_until(tick_s)
                     now = max(self.clock.now_s(), tick_s)
                     health = self.step(now)
-                    for obs in self.observers:
-                        obs.on_step(health)
+                    self._notify(health)
                     self.rate.advance(self.clock.now_s())
                     if max_duration_s is not None and now - t0 >= max_duration_s:
                         break

@@ -116,10 +116,10 @@ if [ "$SKIP_PIP" -eq 0 ]; then
     site=$("$DEST/venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
     echo "$REALSENSE_DIR" > "$site/pyrealsense2-local.pth"
   fi
-  # Models: build once (fetches the MediaPipe wheel from PyPI) unless already present and valid.
-  if ! HANDPILOT_MODELS="$DEST/models" "$DEST/venv/bin/handpilot" models verify --quick >/dev/null 2>&1; then
-    HANDPILOT_MODELS="$DEST/models" "$DEST/venv/bin/handpilot" models build || \
-      say "model build failed: camera input will not work until \`handpilot models build\` succeeds"
+  # Models: `models build` does nothing when the artifacts already match the manifest; otherwise
+  # it fetches the MediaPipe wheel from PyPI once and converts it.
+  if ! HANDPILOT_MODELS="$DEST/models" "$DEST/venv/bin/handpilot" models build; then
+    say "model build failed: camera input will not work until \`handpilot models build\` succeeds"
   fi
 fi
 

@@ -180,8 +180,34 @@ def _session_streams(recs: list[Recording], seed: int) -> list[list[Recording]]:
     return streams
 
 
+def _loso_model_dirs(recs: list[Recording], progress: ProgressFn | None) -> dict[int, Path]:
+    """One cascade per held-out subject, trained on the others, exported to a temporary folder."""
+    import tempfile
+
+    from app.glove.training import DEFAULT_SCALES, compute_features, export_onnx, fit_cascade, write_manifest
+    from app.glove.windows import to_arrays
+
+    params = SegmenterParams()
+    data = to_arrays(recs)
+    fs = compute_features(data, params, DEFAULT_SCALES, progress)
+    out = {}
+    for s in np.unique(data.subject):
+        if progress:
+            progress(f"online LOSO: training without S{s}")
+        det, rec = fit_cascade(fs, np.flatnonzero(data.subject != s))
+        d = Path(tempfile.mkdtemp(prefix=f"handpilot-glove-loso-S{s}-"))
+        export_onnx(det, fs.by_scale[1.0].shape[1], d / "detection.onnx")
+        export_onnx(rec, fs.by_scale[1.0].shape[1], d / "recognition.onnx")
+        write_manifest(d, params, {})
+        out[int(s)] = d
+    return out
+
+
 def evaluate_online(data_dir: Path, model_dir: Path | None = None, seed: int = 7, cfg=None,
-                    progress: ProgressFn | None = None, max_streams: int | None = None) -> dict:
+                    progress: ProgressFn | None = None, max_streams: int | None = None,
+                    loso: bool = False) -> dict:
+    """`loso=True`: each subject's streams run on a cascade trained without that subject (needs
+    the train extras); otherwise on `model_dir` (default: the configured models)."""
     from app.config import config_from_dict
     from app.glove.recognizer import build_glove_recognizer
     from app.glove.windows import session_offsets
@@ -194,13 +220,15 @@ def evaluate_online(data_dir: Path, model_dir: Path | None = None, seed: int = 7
     streams = _session_streams(recs, seed)
     if max_streams is not None:
         streams = streams[:max_streams]
+    loso_dirs = _loso_model_dirs(recs, progress) if loso else {}
     rate = cfg.glove.rate_hz
     thr = cfg.glove.threshold_deg_s
     n_total = correct = missed = wrong = false_trig = 0
     latencies, compute_ms = [], []
     per_stream = []
     for si, stream in enumerate(streams):
-        rec = build_glove_recognizer(cfg, combine=False, model_dir=model_dir)
+        rec = build_glove_recognizer(cfg, combine=False,
+                                     model_dir=loso_dirs.get(stream[0].info.subject, model_dir))
         truth: list[StreamTruth] = []
         t_index = 0
         emitted: list[tuple[float, str]] = []
@@ -253,7 +281,8 @@ def evaluate_online(data_dir: Path, model_dir: Path | None = None, seed: int = 7
         "latency_ms_p50": round(float(np.percentile(latencies, 50)), 2) if latencies else None,
         "latency_definition": "stream time from the gesture's motion onset to its event (window length bound)",
         "compute_ms_p50": round(float(np.percentile(compute_ms, 50)), 4) if compute_ms else None,
-        "seed": seed, "streams": per_stream,
+        "seed": seed, "models": "leave-one-subject-out (retrained per subject)" if loso else str(model_dir or "configured"),
+        "streams": per_stream,
     }
 
 

@@ -82,6 +82,19 @@ def write_model_card(out: Path, manifest: dict, results: dict) -> None:
             f"| latency p50 (motion onset → event, stream time) | {online['latency_ms_p50']} ms |",
             "",
         ]
+    ol = results.get("online_loso")
+    if ol:
+        lines += [
+            "The same streams with each subject's streams run on a cascade trained **without** that subject",
+            "(leave-one-subject-out online, the honest figure for a new operator):",
+            "",
+            "| metric | value |",
+            "|---|---|",
+            f"| online accuracy | {_pct(ol['online_accuracy'])} of {ol['gestures']} gestures |",
+            f"| missed / wrong label / false triggers | {ol['missed']} / {ol['wrong_label']} / {ol['false_triggers']} |",
+            f"| latency p50 (motion onset → event, stream time) | {ol['latency_ms_p50']} ms |",
+            "",
+        ]
     if "train_s" in results:
         lines += [f"Training time (2-core x86-64 host, features at 5 time scales + both fits): "
                   f"{results['train_s']} s.", ""]

@@ -292,3 +292,98 @@ def test_request_stop_ends_after_the_current_tick(tmp_path):
     loop.add_observer(Stopper())
     loop.run()
     assert len(ctl.inputs) == 5
+
+
+def test_a_failing_observer_or_vehicle_link_never_crashes_the_loop(tmp_path):
+    class BadHud(LoopObserver):
+        def on_step(self, h):
+            raise RuntimeError("no display")
+
+    class FlakyLink(SimVehicle):
+        def send(self, cmd):
+            if cmd.kind is K.VELOCITY:
+                raise OSError("socket closed")
+            super().send(cmd)
+
+    clock = ReplayClock(0.0)
+    ctl = RecordingController()
+    obs = Observer()
+    loop = ControlLoop(TraceSource(trace_file(tmp_path, rate_hz=30.0, seconds=5.0)),
+                       LoopStages(controller=ctl, gestures=LabelGestures()), FlakyLink(VehicleConfig(), clock), clock,
+                       observers=[BadHud(), obs])
+    loop.run()
+    events = [e for h in obs.healths for e in h.events]
+    assert any(e.type == "command_failed" and "socket closed" in e.detail["reason"] for e in events)
+    assert any(e.type == "observer_error" for i in ctl.inputs for e in i.events)
+    assert obs.healths[-1].telemetry.state is VehicleState.LANDED  # flew, lost its velocity link, landed
+
+
+def test_live_capture_hands_over_only_the_newest_frame_and_reports_failure_once():
+    import threading
+
+    from app.sources.timeline import LiveCapture
+
+    produced = []
+    gate = threading.Event()
+    stop = threading.Event()
+
+    def grab():
+        if len(produced) >= 5:
+            gate.set()
+            if stop.wait(0.01):
+                raise SourceError("camera unplugged")
+            return None
+        produced.append(HandsObservation(len(produced), len(produced), ()))
+        return produced[-1]
+
+    cap = LiveCapture(grab, "hands", "fake camera")
+    cap.open(0.0)
+    try:
+        assert gate.wait(5.0)
+        got = cap.poll(0.0)
+        assert [o.frame_index for o in got] == [4]  # the newest; older frames were dropped, not queued
+        assert cap.dropped == 4
+        assert cap.poll(0.0) == []  # each frame is handed over once
+        stop.set()
+        import time as _t
+
+        deadline = _t.monotonic() + 5.0
+        with pytest.raises(SourceError, match="unplugged"):
+            while _t.monotonic() < deadline:
+                cap.poll(0.0)
+        assert cap.poll(0.0) == []  # reported once
+    finally:
+        cap.close()
+
+
+def test_paced_replay_never_waits_for_a_slow_reader():
+    import threading
+
+    from app.sources.timeline import ReplayTimeline
+
+    release = threading.Event()
+
+    def items():
+        yield HandsObservation(0.0, 0, ())
+        release.wait(5.0)  # a slow disk
+        yield HandsObservation(0.1, 1, ())
+
+    tl = ReplayTimeline(items, "hands", "slow", blocking=False)
+    tl.open(0.0)
+    try:
+        import time as _t
+
+        deadline = _t.monotonic() + 5.0
+        first = []
+        while not first and _t.monotonic() < deadline:
+            first = tl.poll(0.0)
+        assert [o.frame_index for o in first] == [0]
+        assert tl.poll(1.0) == []  # returns at once although the item is not read yet
+        release.set()
+        got = []
+        while not got and _t.monotonic() < deadline:
+            got = tl.poll(1.0)
+        assert [o.frame_index for o in got] == [1]
+    finally:
+        release.set()
+        tl.close()

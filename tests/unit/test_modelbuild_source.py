@@ -14,13 +14,20 @@ from app.modelbuild.tflite import read_tflite
 from app.paths import models_dir
 
 
+_WHEEL: dict[str, object] = {}  # one download attempt per test session, however many modules ask
+
+
 def cached_wheel() -> Path:
     """The pinned wheel (cached, or downloaded once into models/.cache), or skip with the reason."""
-    cache = source.cache_dir(models_dir())
-    try:
-        return source.fetch_wheel(cache)
-    except ModelError as exc:
-        pytest.skip(f"mediapipe {source.VERSION} wheel not cached in {cache} and not downloadable: {exc}")
+    if "path" not in _WHEEL and "skip" not in _WHEEL:
+        cache = source.cache_dir(models_dir())
+        try:
+            _WHEEL["path"] = source.fetch_wheel(cache)
+        except ModelError as exc:
+            _WHEEL["skip"] = f"mediapipe {source.VERSION} wheel not cached in {cache} and not downloadable: {exc}"
+    if "skip" in _WHEEL:
+        pytest.skip(str(_WHEEL["skip"]))
+    return _WHEEL["path"]  # type: ignore[return-value]
 
 
 @pytest.fixture(scope="module")

@@ -93,3 +93,28 @@ def test_detect_command_prints_the_documented_json(capsys, tmp_path):
     doc = json.loads(capsys.readouterr().out)
     assert doc[0] == {"path": str(bad), "width": 0, "height": 0, "hands": [], "error": "cannot read image"}
     assert len(doc[1]["hands"]) == 1
+
+
+@pytest.mark.needs_models
+@pytest.mark.needs_data
+def test_bench_perception_reports_every_stage_for_detection_and_tracking_frames(capsys):
+    """Shape of `handpilot bench perception --json` (numbers are not asserted: benchmarks, not tests)."""
+    import json
+
+    from app.cli import main
+    from tests.perception_support import require_models
+
+    require_photos()
+    require_models("lite", "int8")
+    assert main(["bench", "perception", "--json", "--frames", "2", "--rounds", "1", "--models", "lite",
+                 "--precisions", "int8", "--no-pin"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    ours = doc["ours"]["lite_int8"]
+    for kind in ("detection", "tracking"):
+        for stage in ("pre", "palm", "landmark", "post", "total"):
+            st = ours[kind][stage]
+            assert set(st) == {"median_ms", "p99_ms", "n"}
+    assert ours["detection"]["palm"]["median_ms"] > 0
+    if ours["tracking"]["total"]["n"]:
+        assert ours["tracking"]["palm"]["median_ms"] == 0.0  # tracking frames skip the palm model
+    assert "mediapipe" in doc  # timed, or the reason it was skipped

@@ -152,3 +152,23 @@ def test_glove_samples_round_trip_and_replay(tmp_path):
     assert [g.counter for g in got] == list(range(40))
     assert np.allclose(got[7].accel_g, sent[7].accel_g, atol=1e-5)
     assert np.allclose(got[7].gyro_deg_s, sent[7].gyro_deg_s, atol=1e-4)
+
+
+def test_camera_session_replays_its_images_with_use_frames(tmp_path):
+    path = tmp_path / "cam.mcap"
+    with SessionWriter(path, live=False) as w:
+        for i in range(3):
+            fr = sample_frame(i)
+            w.put_frame(fr)
+            w.put(r.T_HANDS, fr.t_s, HandsObservation(fr.t_s, i, ()))
+    assert McapSource(path).kind == "hands"  # the recorded hands by default
+    src = McapSource(path, use_frames=True)
+    assert src.kind == "camera"
+    src.open(0.0)
+    try:
+        frames = src.poll(10.0)
+    finally:
+        src.close()
+    assert [f.index for f in frames] == [0, 1, 2]
+    assert frames[0].t_s == 0.0 and frames[1].t_s == pytest.approx(1 / 30, abs=1e-6)
+    assert frames[2].depth_m is not None and frames[2].intrinsics == INTR

@@ -25,8 +25,10 @@ HELP = "time the hand perception pipeline per stage (and MediaPipe's, with --med
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--frames", type=int, default=12, help="distinct frames (default 12)")
-    parser.add_argument("--repeats", type=int, default=4, help="passes over the frames per round (default 4)")
-    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds over all configurations (default 3)")
+    parser.add_argument("--repeats", type=int, default=1, help="passes over the frames per round (default 1)")
+    parser.add_argument("--rounds", type=int, default=10,
+                        help="interleaved rounds over all configurations and MediaPipe (default 10; short rounds "
+                             "keep a changing host load fair to both)")
     parser.add_argument("--models", default="lite,full", help="comma list of lite,full")
     parser.add_argument("--precisions", default="fp32,int8", help="comma list of fp32,int8")
     parser.add_argument("--mediapipe-python", default=None, metavar="PATH",

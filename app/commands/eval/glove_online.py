@@ -15,6 +15,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=7, help="seed of the recordings' random order")
     parser.add_argument("--config", type=Path, default=None, help="YAML config (glove section: thresholds, window)")
     parser.add_argument("--max-streams", type=int, default=None, help="only the first N session streams")
+    parser.add_argument("--loso", action="store_true",
+                        help="run each subject's streams on a cascade trained without that subject (retrains)")
     parser.add_argument("--json", action="store_true", help="print the JSON result only")
 
 
@@ -34,7 +36,7 @@ def main(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     try:
         res = evaluate_online(args.data_dir, model_dir=args.model, seed=args.seed, cfg=cfg, progress=progress,
-                              max_streams=args.max_streams)
+                              max_streams=args.max_streams, loso=args.loso)
     except FileNotFoundError as exc:
         raise HandPilotError(str(exc)) from exc
     print(dumps(res))
