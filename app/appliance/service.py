@@ -69,6 +69,20 @@ class StallInjector(LoopObserver):
             time.sleep(self.stall_s)
 
 
+def warm_up(stages: Any) -> None:
+    """First inferences allocate onnxruntime's buffers; do them before READY=1, not on the first frame."""
+    perception = getattr(stages, "perception", None)
+    if perception is not None and hasattr(perception, "warm_up"):
+        perception.warm_up()
+    classifier = getattr(getattr(stages, "gestures", None), "classifier", None)
+    if classifier is not None and hasattr(classifier, "predict_features"):
+        import numpy as np
+
+        from app.gestures.features import FEATURE_DIM
+
+        classifier.predict_features(np.zeros((1, FEATURE_DIM), np.float32))
+
+
 @dataclass
 class ServiceTiming:
     process_start_s: float
@@ -86,7 +100,8 @@ def run_service(cfg: Any, *, replay: str | None = None, notifier: SystemdNotifie
     clock = MonotonicClock()
     inner = build_replay_source(replay, cfg, blocking=False) if replay else build_live_source(cfg, clock)
     source = StoppableSource(inner)
-    stages = build_stages(cfg, source.kind)   # loads and warms up the models
+    stages = build_stages(cfg, source.kind)   # loads the models
+    warm_up(stages)
     vehicle = build_vehicle_for(cfg, clock)
     observers: list[LoopObserver] = []
     ping_s = watchdog_interval_s() or 0.5

@@ -1,6 +1,9 @@
 """Reject rule: classifier probabilities (+ the hand's in-plane orientation) → a label or NONE.
 
 A frame's label is the top class only if all hold, otherwise NONE:
+0. the landmarks are a plausible hand: no finger bone longer in the image than `max_bone_ratio`
+   × the palm size (projection only shortens bones; real data peaks at 0.8, see docs/gestures.md);
+   random or scrambled points from a failing landmark model are refused before the classifier;
 1. the top class is in the configured vocabulary (NONE or a model label not listed → NONE);
 2. top probability ≥ min_confidence;
 3. top − second probability ≥ min_margin;
@@ -16,7 +19,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.gestures.features import in_plane_angle_deg
+from app.gestures.features import canonical_2d, in_plane_angle_deg
+
+_BONES = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [5, 6], [6, 7], [7, 8], [9, 10], [10, 11], [11, 12],
+                   [13, 14], [14, 15], [15, 16], [17, 18], [18, 19], [19, 20]])
+
+
+def max_bone_ratio(landmarks: np.ndarray) -> float:
+    """Longest finger/thumb bone in the image divided by the palm size (inf when degenerate)."""
+    xy, scale = canonical_2d(landmarks)
+    if not np.isfinite(scale) or scale <= 1e-9 * max(1.0, float(np.abs(np.asarray(landmarks)[:, :2]).max())):
+        return float("inf")
+    return float(np.linalg.norm(xy[_BONES[:, 0]] - xy[_BONES[:, 1]], axis=1).max())
 
 NONE = "NONE"
 
@@ -29,11 +43,12 @@ class RejectRule:
     max_tilt_deg: float = 60.0
     thumb_referenced: tuple[str, ...] = ("THUMBS_UP",)
     orientation_free: tuple[str, ...] = ("FIST",)
+    max_bone_ratio: float = 1.0
 
     @staticmethod
     def from_config(cfg) -> "RejectRule":
         return RejectRule(tuple(cfg.vocabulary), cfg.min_confidence, cfg.min_margin, cfg.max_tilt_deg,
-                          tuple(cfg.thumb_referenced), tuple(cfg.orientation_free))
+                          tuple(cfg.thumb_referenced), tuple(cfg.orientation_free), cfg.max_bone_ratio)
 
     def orientation_ok(self, label: str, landmarks: np.ndarray) -> bool:
         if label in self.orientation_free:
@@ -47,6 +62,9 @@ class RejectRule:
         p = np.asarray(probs, dtype=np.float64)
         if p.ndim != 1 or len(p) != len(labels) or not np.isfinite(p).all():
             return NONE, 0.0, "", "bad_probabilities"
+        lm = np.asarray(landmarks, dtype=np.float64)
+        if not np.isfinite(lm[:, :2]).all() or max_bone_ratio(lm) > self.max_bone_ratio:
+            return NONE, float(p.max()), "", "implausible_hand"
         order = np.argsort(-p, kind="stable")
         top = int(order[0])
         top_p = float(p[top])

@@ -87,8 +87,37 @@ def _synth_sample(label: str, rng: np.random.Generator) -> np.ndarray:
     return project(p)
 
 
+def garbage_sample(rng: np.random.Generator) -> np.ndarray:
+    """Landmarks that are no hand (what a failing landmark model or a corrupt trace delivers):
+    random points, a blob, a line, a real hand with shuffled or displaced points. All NONE."""
+    kind = int(rng.integers(6))
+    scale = rng.uniform(20.0, 300.0)
+    if kind == 0:
+        return rng.uniform(0.0, scale, (21, 3))
+    if kind == 1:
+        return rng.normal(0.0, scale, (21, 3))
+    if kind == 2:
+        t = np.sort(rng.uniform(0.0, 1.0, 21))[:, None]
+        d = rng.normal(size=(1, 3))
+        return t * d * scale + rng.normal(0.0, 0.02 * scale, (21, 3))
+    hand = synth_sample(str(rng.choice(sorted(VOCAB_POSES))), rng)
+    if kind == 3:
+        return hand[rng.permutation(21)]
+    if kind == 4:
+        out = hand.copy()
+        lo, hi = hand.min(axis=0), hand.max(axis=0)
+        idx = rng.choice(21, size=int(rng.integers(4, 10)), replace=False)
+        out[idx] = rng.uniform(lo, hi, (len(idx), 3))
+        return out
+    out = hand.copy()
+    out[1:] = hand[0] + (hand[1:] - hand[0]) * rng.uniform(0.0, 0.05)  # collapsed onto the wrist
+    out[1:] += rng.normal(0.0, 0.01 * float(np.ptp(hand[:, 0]) + 1.0), (20, 3))
+    return out
+
+
 def synth_set(labels: list[str], per_class: int, seed: int) -> LandmarkSet:
-    """`per_class` samples of each label (NONE gets twice as many: it covers far more poses)."""
+    """`per_class` samples of each label (NONE gets twice as many: it covers far more poses,
+    plus half as many again of garbage landmarks that are no hand at all)."""
     rng = np.random.default_rng(seed)
     lms, labs = [], []
     for label in labels:
@@ -96,6 +125,10 @@ def synth_set(labels: list[str], per_class: int, seed: int) -> LandmarkSet:
         for _ in range(n):
             lms.append(synth_sample(label, rng))
             labs.append(label)
+        if label == "NONE":
+            for _ in range(per_class // 2):
+                lms.append(garbage_sample(rng))
+                labs.append(label)
     n = len(labs)
     groups = np.array([f"synth:{i}" for i in range(n)], dtype=object)  # independent draws
     return LandmarkSet(np.array(lms).reshape(n, 21, 3), np.array(labs, dtype=object),

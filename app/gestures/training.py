@@ -398,11 +398,15 @@ def _perception_cfg(opts: TrainOptions):
 
 
 def _decide_no_gate(rule, probs: np.ndarray, labels: tuple[str, ...]) -> str:
-    label, _, _, _ = rule.decide(probs, labels, _UPRIGHT)
+    """The probability rules only: decided against an upright, plausible hand whose thumb also
+    points up, so neither the orientation nor the plausibility gate can interfere."""
+    label, _, _, _ = rule.decide(probs, labels, _upright())
     return label
 
 
-# An upright open hand: lets the probability rules be applied without the orientation gate.
-_UPRIGHT = np.zeros((21, 3))
-_UPRIGHT[9] = (0.0, -1.0, 0.0)
-_UPRIGHT[4] = (0.0, -1.0, 0.0)
+def _upright() -> np.ndarray:
+    from app.handmodel import pose_landmarks
+
+    p = pose_landmarks("FIVE")
+    p[4] = p[2] + (p[9] - p[0]) * 0.3   # thumb pointing straight up too (THUMBS_UP's gate)
+    return p

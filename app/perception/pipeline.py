@@ -87,6 +87,17 @@ class OnnxPerception:
     def reset(self) -> None:
         self.tracker.reset()
 
+    def warm_up(self, runs: int = 2) -> None:
+        """Run both models on a grey frame so the first real frame is not slowed by onnxruntime's
+        lazy allocation (the appliance calls this before READY=1)."""
+        image = np.full((480, 640, 3), 128, np.uint8)
+        rect = NormRect(0.5, 0.5, 0.5, 0.5, 0.0)
+        for _ in range(runs):
+            tensor, _lb = self.palm.preprocess(image)
+            self.palm.infer(tensor)
+            self.landmarks.infer(self.landmarks.preprocess(image, rect))
+        self.tracker.reset()
+
     # -- timing helpers (no-ops without a timer) --
     def _tick(self) -> float:
         return self.timer() if self.timer is not None else 0.0

@@ -67,7 +67,14 @@ def _replay(path, **perception_changes):
                               perception=dataclasses.replace(cfg.perception, **perception_changes),
                               loop=dataclasses.replace(cfg.loop, replay_tail_s=1.0))
     col = Collect()
-    run_replay(path, cfg, observers=(col,))
+    from app.errors import ModelError
+
+    try:
+        run_replay(path, cfg, observers=(col,))
+    except ModelError as exc:  # the loop also needs the gesture model (issue 4's `handpilot train gestures`)
+        if "gesture" in str(exc):
+            pytest.skip(f"the full loop needs the gesture model: {exc}")
+        raise
     return col.observations
 
 

@@ -63,3 +63,27 @@ def test_thumbs_up_is_gated_by_the_thumb_and_thumbs_down_rejected():
 def test_orientation_free_gesture_counts_upside_down():
     rule = RejectRule(("FIST",), orientation_free=("FIST",))
     assert rule.decide(probs(FIST=0.95), LABELS, pose_landmarks("FIST", yaw_deg=170))[0] == "FIST"
+
+
+def test_plausibility_gate_refuses_garbage_and_passes_every_real_looking_hand():
+    from app.gestures.reject import max_bone_ratio
+    from app.gestures.synth import project
+    from app.handmodel import GESTURE_NAMES, random_shape
+
+    rng = np.random.default_rng(4)
+    for g in GESTURE_NAMES:
+        for _ in range(10):
+            lm = project(pose_landmarks(g, rng=rng, shape=random_shape(rng), roll_deg=rng.uniform(-40, 40),
+                                        pitch_deg=rng.uniform(-20, 20), yaw_deg=rng.uniform(-60, 60)))
+            assert max_bone_ratio(lm) < 0.9, g
+    zeros = np.zeros((21, 3))
+    assert RULE.decide(probs(ONE=0.99), LABELS, zeros)[0::3] == ("NONE", "implausible_hand")
+    hand = pose_landmarks("FIVE")
+    flung = hand.copy()
+    flung[8] += np.array([0.3, -0.2, 0.0])  # one fingertip 36 cm off: a landmark model failure
+    assert RULE.decide(probs(ONE=0.99), LABELS, flung)[0::3] == ("NONE", "implausible_hand")
+    # (scrambled point order passes this length test; the classifier's garbage-trained NONE class
+    # catches those, see test_gesture_stage)
+    nan = hand.copy()
+    nan[7, 1] = np.nan
+    assert RULE.decide(probs(ONE=0.99), LABELS, nan)[0::3] == ("NONE", "implausible_hand")

@@ -114,3 +114,13 @@ def test_corrupt_or_foreign_model_files_are_clear_model_errors(tmp_path):
     onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(foreign))
     with pytest.raises(ModelError, match="metadata"):
         build_gesture_stage(_cfg(foreign))
+
+
+@pytest.mark.skipif(not SHIPPED.is_file(), reason=f"shipped model {SHIPPED} not built (handpilot train gestures)")
+def test_shipped_model_does_not_fire_on_garbage_landmarks():
+    from app.gestures.synth import garbage_sample
+
+    stage = build_gesture_stage(AppConfig())
+    rng = np.random.default_rng(11)
+    accepted = [stage.estimate(_obs(0.0, garbage_sample(rng))).label for _ in range(300)]
+    assert sum(label != "NONE" for label in accepted) <= 6  # ≤ 2 %: random, shuffled, collapsed points

@@ -31,7 +31,7 @@ def test_training_writes_model_int8_metrics_card_and_confusion_png(trained):
     assert str(metrics["temperature"]) in card
     acc = metrics["calibration_fp32"]["top1_accuracy"]
     assert f"{100 * acc:.2f} %" in card
-    assert metrics["data"]["synthetic"]["n"] == 60 * 9 + 120
+    assert metrics["data"]["synthetic"]["n"] == 60 * 9 + 120 + 30  # + garbage NONE (per_class // 2)
     assert "heldout_photos_fp32" not in metrics  # photos disabled in this fast build
     assert "Not evaluated (photos disabled" in card
 

@@ -31,6 +31,9 @@ class GesturesConfig:
     thumb_referenced: tuple[str, ...] = setting(("THUMBS_UP",),
                                                 doc="gestures whose gate measures the thumb (2 → 4) instead of the hand axis")
     orientation_free: tuple[str, ...] = setting(("FIST",), doc="gestures that count at any in-plane orientation")
+    max_bone_ratio: float = setting(1.0, min=0.5, max=10.0,
+                                    doc="plausibility gate: NONE when a finger bone looks longer in the image than "
+                                        "this times the palm size (garbage landmarks; real hands stay below 0.8)")
     use_depth: bool = setting(True, doc="use the 3D features (joint angles, distances) when landmarks have z")
     landmarks: str = setting("pixels", choices=("pixels", "metres"),
                              doc="which landmarks of a Hand to classify when it has both (pixels = MediaPipe's own "
