@@ -50,7 +50,8 @@ gestures:
   model: gestures/gesture_classifier.onnx  # classifier ONNX file, relative to the models folder (app.paths.models_dir()) or absolute
   max_tilt_deg: 60.0  # orientation gate: a gesture counts only while the hand (wrist → middle knuckle) is within this angle of upright in the image [deg, 5.0..180.0]
   thumb_referenced: [THUMBS_UP]  # gestures whose gate measures the thumb (2 → 4) instead of the hand axis
-  orientation_free: [FIST]  # gestures that count at any in-plane orientation
+  orientation_free: []  # gestures that count at any in-plane orientation (none by default: a sideways or upside-down fist is more often a passing hand or ASL J than a command)
+  max_bone_ratio: 1.0  # plausibility gate: NONE when a finger bone looks longer in the image than this times the palm size (garbage landmarks; real hands stay below 0.8) [0.5..10.0]
   use_depth: true  # use the 3D features (joint angles, distances) when landmarks have z
   landmarks: pixels  # which landmarks of a Hand to classify when it has both (pixels = MediaPipe's own x, y and relative z, like the training data; metres = depth-camera points) [one of 'pixels', 'metres']
 

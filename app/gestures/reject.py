@@ -3,14 +3,15 @@
 A frame's label is the top class only if all hold, otherwise NONE:
 0. the landmarks are a plausible hand: no finger bone longer in the image than `max_bone_ratio`
    × the palm size (projection only shortens bones; real data peaks at 0.8, see docs/gestures.md);
-   random or scrambled points from a failing landmark model are refused before the classifier;
+   wildly wrong points from a failing landmark model are refused;
 1. the top class is in the configured vocabulary (NONE or a model label not listed → NONE);
 2. top probability ≥ min_confidence;
 3. top − second probability ≥ min_margin;
 4. orientation gate: the hand is upright within max_tilt_deg (wrist → middle knuckle, in the image),
    or for thumb-referenced gestures (THUMBS_UP) the thumb (2 → 4) points up within max_tilt_deg;
-   orientation-free gestures (FIST) skip it. The features are rotation invariant, so without the
-   gate a sideways ONE (ASL G), a downward TWO or a thumbs-down would count.
+   gestures listed as orientation-free skip it (none by default). The features are rotation
+   invariant, so without the gate a sideways ONE (ASL G), a downward TWO, a thumbs-down or a
+   sideways fist (ASL J) would count.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ class RejectRule:
     min_margin: float = 0.2
     max_tilt_deg: float = 60.0
     thumb_referenced: tuple[str, ...] = ("THUMBS_UP",)
-    orientation_free: tuple[str, ...] = ("FIST",)
+    orientation_free: tuple[str, ...] = ()
     max_bone_ratio: float = 1.0
 
     @staticmethod

@@ -87,3 +87,11 @@ def test_plausibility_gate_refuses_garbage_and_passes_every_real_looking_hand():
     nan = hand.copy()
     nan[7, 1] = np.nan
     assert RULE.decide(probs(ONE=0.99), LABELS, nan)[0::3] == ("NONE", "implausible_hand")
+
+
+def test_by_default_a_sideways_fist_does_not_count():
+    from app.config.sections.gestures import GesturesConfig
+
+    rule = RejectRule.from_config(GesturesConfig())
+    assert rule.decide(probs(FIST=0.95), LABELS, pose_landmarks("FIST"))[0] == "FIST"
+    assert rule.decide(probs(FIST=0.95), LABELS, pose_landmarks("FIST", yaw_deg=95))[0::3] == ("NONE", "orientation")

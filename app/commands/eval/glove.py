@@ -46,5 +46,9 @@ def main(args: argparse.Namespace) -> int:
         raise HandPilotError(str(exc)) from exc
     if args.png:
         save_confusion_png(res, args.png, f"glove recognition ({res['protocol']}): {res['recognition_accuracy']:.4f}")
-    print(dumps(res) if not args.json else dumps(res))
+    if not args.json:
+        print(f"recognition {res['recognition_accuracy']:.4f}, detection (balanced) "
+              f"{res['detection_balanced_accuracy']:.4f}, window latency p50 {res['window_latency_ms_p50']} ms "
+              f"({res['protocol']})", file=sys.stderr)
+    print(dumps(res))
     return 0

@@ -30,7 +30,9 @@ class GesturesConfig:
                                       "is within this angle of upright in the image")
     thumb_referenced: tuple[str, ...] = setting(("THUMBS_UP",),
                                                 doc="gestures whose gate measures the thumb (2 → 4) instead of the hand axis")
-    orientation_free: tuple[str, ...] = setting(("FIST",), doc="gestures that count at any in-plane orientation")
+    orientation_free: tuple[str, ...] = setting((), doc="gestures that count at any in-plane orientation (none by "
+                                                        "default: a sideways or upside-down fist is more often a "
+                                                        "passing hand or ASL J than a command)")
     max_bone_ratio: float = setting(1.0, min=0.5, max=10.0,
                                     doc="plausibility gate: NONE when a finger bone looks longer in the image than "
                                         "this times the palm size (garbage landmarks; real hands stay below 0.8)")
