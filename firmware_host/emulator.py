@@ -143,7 +143,8 @@ class GloveEmulator:
                 self.rest(float(dur))
             else:
                 self.gesture(step)
-                self.rest(rest_between_s)
+                # an operator follows a half fist (the combination prefix) promptly with its direction
+                self.rest(min(rest_between_s, 0.5) if step == "HF" else rest_between_s)
         return self
 
     def _analytic(self) -> tuple[np.ndarray, np.ndarray, int]:

@@ -187,7 +187,7 @@ glove:
   pre_frames: 10  # window samples kept from before the threshold crossing [frames, 0..500]
   detection_threshold: 0.5  # detection model: minimum P(gesture) to pass a window to recognition [0.0..1.0]
   min_confidence: 0.6  # recognition: minimum class probability to emit a gesture [0.0..1.0]
-  combo_timeout_s: 2.0  # HF then a direction within this time forms one combined gesture (HF+LD) [s, 0.2..10.0]
+  combo_timeout_s: 3.0  # HF then a direction within this time forms one combined gesture (HF+LD) [s, 0.2..10.0]
   calibration_still_s: 1.0  # rest calibration: still time needed at start-up to measure gyro offsets [s, 0.2..30.0]
   calibration_still_std_deg_s: 10.0  # rest calibration: a block is still when every gyro channel's std is below this [deg/s, 0.1..50.0]
   gap_reset_s: 0.25  # a gap in the samples longer than this restarts filter and segmenter (not calibration) [s, 0.02..10.0]

@@ -85,7 +85,9 @@ labelled "five"); flagged rows are dropped. Result: {cleaning_text}. Held-out ph
 ### Label mapping (source class → label, and why)
 - Synthetic: the kinematic hand model (`app/handmodel`), per-gesture joint-angle ranges; NONE =
   named non-vocabulary poses (L, Y, ILY, pinky, middle, U, C, O, claw, flat, X, half, G), random
-  finger-state combinations that are no vocabulary pose, and half-formed transitions.
+  finger-state combinations that are no vocabulary pose, half-formed transitions, and garbage
+  landmark sets (random points, blobs, lines, shuffled or displaced landmarks, collapsed hands:
+  what a failing landmark model or a corrupt trace delivers).
 - kinivi/hand-gesture-recognition-mediapipe (Apache-2.0) `keypoint.csv`: {KINIVI_MAP}.
 - 0Aditya-Singhal0/mediapipe-hand-gesture-recognition (Apache-2.0): {THUMBS_UP_MAP} only (its other
   rows duplicate kinivi's).
@@ -121,8 +123,12 @@ attribution above), thesoorajsingh/Project-S / David Lee "American Sign Language
 domain). No data is included in this folder, only the trained weights and metrics.
 
 ## Limits
-- The orientation gate (`gestures.max_tilt_deg`) decides which in-plane tilts count; the
-  classifier itself is rotation invariant.
+- Targets of issue 4 not met on the held-out photos (see above); the errors are analysed in
+  docs/gestures.md (no-hand and collapsed landmarks on small photos, Roboflow label noise,
+  closed-hand ASL letters that look like FIST).
+- The plausibility gate (`gestures.max_bone_ratio`) and the garbage-trained NONE class keep
+  non-hands from firing; the orientation gate (`gestures.max_tilt_deg`) decides which in-plane tilts count;
+  the classifier itself is rotation invariant.
 - Handedness is not used: left/right and palm/back views are normalised by mirroring.
 - Real training data for ROCK exists only as synthetic samples.
 """

@@ -26,7 +26,7 @@ class GrammarOutput:
 
 
 class CombinationGrammar:
-    def __init__(self, timeout_s: float = 2.0, prefix: str = PREFIX, directions: tuple[str, ...] = DIRECTIONS) -> None:
+    def __init__(self, timeout_s: float = 3.0, prefix: str = PREFIX, directions: tuple[str, ...] = DIRECTIONS) -> None:
         if timeout_s <= 0:
             raise ValueError("timeout_s must be positive")
         self.timeout_s = float(timeout_s)

@@ -39,7 +39,9 @@ class GloveConfig:
                                          doc="detection model: minimum P(gesture) to pass a window to recognition")
     min_confidence: float = setting(0.6, min=0.0, max=1.0,
                                     doc="recognition: minimum class probability to emit a gesture")
-    combo_timeout_s: float = setting(2.0, unit="s", min=0.2, max=10.0,
+    # 3 s, not 2: each event comes one window (≈ 1 s) after its motion starts, and the half fist
+    # itself takes ≈ 1 s, so 2 s left the operator almost no time to start the direction.
+    combo_timeout_s: float = setting(3.0, unit="s", min=0.2, max=10.0,
                                      doc="HF then a direction within this time forms one combined gesture (HF+LD)")
     calibration_still_s: float = setting(1.0, unit="s", min=0.2, max=30.0,
                                          doc="rest calibration: still time needed at start-up to measure gyro offsets")
