@@ -1,55 +1,26 @@
 """The appliance entry point behind `handpilot service` (what the systemd unit runs).
 
-Start-up order matters for `Type=notify`: config → stages (models loaded and warmed up) →
-vehicle → source open → READY=1. Shutdown on SIGTERM/SIGINT is a defined safe path: the input is
-closed, so the controller sees the operator's input disappear (hover at once, land after
+It is `handpilot run` plus what systemd needs: start-up order for `Type=notify` (config →
+stages, models loaded and warmed up → vehicle → source open → READY=1), WATCHDOG=1 tied to the
+loop's health, optional recordings rotated under the disk quota, and a fault-injection hook for
+the watchdog tests. Shutdown on SIGTERM/SIGINT is `handpilot run`'s defined safe path: the input
+is closed, so the controller sees the operator's input disappear (hover at once, land after
 `safety.land_after_s`), and the loop ends once the vehicle is on the ground.
 """
 
 from __future__ import annotations
 
 import logging
-import signal
-import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from app.appliance.notify import SystemdNotifier, watchdog_interval_s
 from app.appliance.rotation import rotate_recordings
 from app.appliance.watchdog import SystemdObserver
-from app.loop import ControlLoop, LoopHealth, LoopObserver
+from app.loop import LoopHealth, LoopObserver
 
 log = logging.getLogger(__name__)
-
-
-class StoppableSource:
-    """Wraps a loop source so a shutdown request ends the input like an unplugged camera would."""
-
-    def __init__(self, inner: Any) -> None:
-        self.inner = inner
-        self.kind = inner.kind
-        self.description = getattr(inner, "description", "")
-        self._stopped = threading.Event()
-
-    def stop(self) -> None:
-        self._stopped.set()
-
-    def open(self, start_s: float = 0.0) -> None:
-        self.inner.open(start_s)
-
-    def poll(self, now_s: float) -> list[Any]:
-        if self._stopped.is_set():
-            return []
-        return self.inner.poll(now_s)
-
-    @property
-    def finished(self) -> bool:
-        return self._stopped.is_set() or self.inner.finished
-
-    def close(self) -> None:
-        self.inner.close()
 
 
 class StallInjector(LoopObserver):
@@ -69,6 +40,16 @@ class StallInjector(LoopObserver):
             time.sleep(self.stall_s)
 
 
+class ReadyTimer(LoopObserver):
+    """Logs how long start-up took (process start → the loop's first tick is next)."""
+
+    def __init__(self, process_start_s: float) -> None:
+        self.process_start_s = process_start_s
+
+    def on_ready(self) -> None:
+        log.info("ready %.0f ms after process start", (time.monotonic() - self.process_start_s) * 1e3)
+
+
 def warm_up(stages: Any) -> None:
     """First inferences allocate onnxruntime's buffers; do them before READY=1, not on the first frame."""
     perception = getattr(stages, "perception", None)
@@ -83,58 +64,22 @@ def warm_up(stages: Any) -> None:
         classifier.predict_features(np.zeros((1, FEATURE_DIM), np.float32))
 
 
-@dataclass
-class ServiceTiming:
-    process_start_s: float
-    ready_s: float | None = None
-
-
 def run_service(cfg: Any, *, replay: str | None = None, notifier: SystemdNotifier | None = None,
                 record: bool = False, hud: bool = False, stall_after_s: float | None = None,
                 process_start_s: float | None = None) -> int:
-    from app.clock import MonotonicClock
-    from app.wiring import build_live_source, build_replay_source, build_stages, build_vehicle_for, recorder_for
+    from app.commands.run import run_live
 
     t_start = process_start_s if process_start_s is not None else time.monotonic()
     notifier = notifier or SystemdNotifier()
-    clock = MonotonicClock()
-    inner = build_replay_source(replay, cfg, blocking=False) if replay else build_live_source(cfg, clock)
-    source = StoppableSource(inner)
-    stages = build_stages(cfg, source.kind)   # loads the models
-    warm_up(stages)
-    vehicle = build_vehicle_for(cfg, clock)
-    observers: list[LoopObserver] = []
     ping_s = watchdog_interval_s() or 0.5
-    observers.append(SystemdObserver(notifier, ping_interval_s=min(ping_s, 0.5)))
+    observers: list[LoopObserver] = [SystemdObserver(notifier, ping_interval_s=min(ping_s, 0.5)),
+                                     ReadyTimer(t_start)]
+    if stall_after_s is not None:
+        observers.append(StallInjector(stall_after_s))
+    record_path = None
     if record:
         rec_dir = Path(cfg.recording.directory)
         rec_dir.mkdir(parents=True, exist_ok=True)
-        path = rec_dir / time.strftime("session-%Y%m%d-%H%M%S.mcap", time.gmtime())
         rotate_recordings(rec_dir, cfg.recording.quota_mb)
-        observers.append(recorder_for(path, cfg, source, live=True))
-    if hud:
-        from app.hud import HudObserver
-
-        observers.append(HudObserver())
-    if stall_after_s is not None:
-        observers.append(StallInjector(stall_after_s))
-
-    class _ReadyTimer(LoopObserver):
-        def on_ready(self) -> None:
-            log.info("ready %.0f ms after process start", (time.monotonic() - t_start) * 1e3)
-
-    observers.append(_ReadyTimer())
-    loop = ControlLoop(source, stages, vehicle, clock, rate_hz=cfg.loop.control_rate_hz,
-                       lag_window_steps=cfg.loop.lag_window_steps, lag_budget_fraction=cfg.loop.lag_budget_fraction,
-                       land_after_s=cfg.safety.land_after_s, tail_s=cfg.safety.land_after_s + 20.0,
-                       observers=observers)
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        log.warning("signal %d: closing the input; the vehicle hovers, then lands, then we exit", signum)
-        source.stop()
-
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, on_signal)
-        signal.signal(signal.SIGINT, on_signal)
-    loop.run()
-    return 0
+        record_path = str(rec_dir / time.strftime("session-%Y%m%d-%H%M%S.mcap", time.gmtime()))
+    return run_live(cfg, record_path, hud=hud, replay=replay, extra_observers=tuple(observers), warm_up=True)

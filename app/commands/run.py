@@ -28,6 +28,9 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="close the input after this many seconds (the vehicle then hovers and lands as on "
                              "Ctrl-C) and end once it is down")
     parser.add_argument("--report", metavar="FILE.json", help="write the run's report (replay format) at the end")
+    parser.add_argument("--hud", action="store_true",
+                        help="show the operator display (camera, landmarks, mode, state, level, channels, safety); "
+                             "skipped with a warning on a headless board")
 
 
 def build_config(args: argparse.Namespace) -> Any:
@@ -74,20 +77,40 @@ class _StoppableSource:
 
 
 def run_live(cfg: Any, record_path: str | None = None, max_duration_s: float | None = None,
-             report_path: str | None = None) -> int:
+             report_path: str | None = None, *, hud: bool = False, replay: str | None = None,
+             extra_observers: tuple[Any, ...] = (), warm_up: bool = False) -> int:
+    """Fly live. `replay`: take input from a recording, paced in real time, instead of the device
+    (the appliance's smoke test). `warm_up`: run the models once before the loop starts (the
+    appliance does, so READY=1 means ready to fly)."""
     from app.clock import MonotonicClock
     from app.loop import ControlLoop
     from app.replay import ReportCollector, write_report
     from app.wiring import build_live_source, build_stages, build_vehicle_for, recorder_for
 
     clock = MonotonicClock()
-    source = _StoppableSource(build_live_source(cfg, clock))
+    from app.wiring import build_replay_source
+
+    inner = build_replay_source(replay, cfg, blocking=False) if replay else build_live_source(cfg, clock)
+    source = _StoppableSource(inner)
     stages = build_stages(cfg, source.kind)
+    if warm_up:
+        from app.appliance.service import warm_up as warm
+
+        warm(stages)
     vehicle = build_vehicle_for(cfg, clock)
     collector = ReportCollector(keep_commands=report_path is not None, keep_events=report_path is not None)
     observers: list[Any] = [collector]
     if record_path:
         observers.append(recorder_for(record_path, cfg, source, live=True))
+    if hasattr(inner, "send_haptic"):  # a live glove: vibration feedback for accepted/rejected/armed/warning
+        from app.glove.haptics import GloveHapticObserver
+
+        observers.append(GloveHapticObserver(inner))
+    if hud:
+        from app.hud import HudObserver
+
+        observers.append(HudObserver(on_quit=source.stop))  # q / Esc: stop like Ctrl-C
+    observers.extend(extra_observers)
     loop = ControlLoop(source, stages, vehicle, clock, rate_hz=cfg.loop.control_rate_hz,
                        lag_window_steps=cfg.loop.lag_window_steps, lag_budget_fraction=cfg.loop.lag_budget_fraction,
                        land_after_s=cfg.safety.land_after_s, tail_s=cfg.safety.land_after_s + 20.0,
@@ -132,4 +155,4 @@ def run_live(cfg: Any, record_path: str | None = None, max_duration_s: float | N
 
 def main(args: argparse.Namespace) -> int:
     cfg = build_config(args)
-    return run_live(cfg, args.record, args.max_duration, args.report)
+    return run_live(cfg, args.record, args.max_duration, args.report, hud=args.hud or cfg.hud.enabled)
