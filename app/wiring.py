@@ -161,7 +161,7 @@ class SessionRecorder(LoopObserver):
 
     def on_step(self, h: LoopHealth) -> None:
         r, w = self.r, self.writer
-        from app.messages import Frame, GloveSample, HandsObservation
+        from app.messages import Frame, GloveSample
 
         for item in h.inputs:
             if isinstance(item, Frame):

@@ -157,6 +157,43 @@ def classify_landmarks(model_path: Path, items: list[tuple[str, np.ndarray | Non
     return out
 
 
+def yolo_box_matched(photo: Photo, landmarks: np.ndarray | None) -> bool:
+    """The Roboflow "box-matched" rule (docs/gestures.md): the hand our perception found is the
+    labelled one — the centre of its landmark box lies inside the source box and the boxes overlap
+    with IoU ≥ 0.25. Uses neither the label nor the prediction. False when anything is missing."""
+    import cv2
+
+    if landmarks is None or photo.source != "hand-gesture-yolov8":
+        return False
+    lab = photo.path.parent.parent / "labels" / (photo.path.stem + ".txt")
+    try:
+        rows = [line.split() for line in lab.read_text().splitlines() if line.strip()]
+        img = cv2.imread(str(photo.path), cv2.IMREAD_UNCHANGED)
+    except OSError:
+        return False
+    if len(rows) != 1 or img is None:
+        return False
+    h, w = img.shape[:2]
+    cx, cy, bw, bh = (float(v) for v in rows[0][1:5])
+    bx0, by0, bx1, by1 = (cx - bw / 2) * w, (cy - bh / 2) * h, (cx + bw / 2) * w, (cy + bh / 2) * h
+    xy = np.asarray(landmarks, dtype=np.float64)[:, :2]
+    if not np.isfinite(xy).all():
+        return False
+    lx0, ly0 = xy.min(axis=0)
+    lx1, ly1 = xy.max(axis=0)
+    mx, my = (lx0 + lx1) / 2, (ly0 + ly1) / 2
+    if not (bx0 <= mx <= bx1 and by0 <= my <= by1):
+        return False
+    iw = max(0.0, min(bx1, lx1) - max(bx0, lx0))
+    ih = max(0.0, min(by1, ly1) - max(by0, ly0))
+    inter = iw * ih
+    union = (bx1 - bx0) * (by1 - by0) + (lx1 - lx0) * (ly1 - ly0) - inter
+    return union > 0 and inter / union >= 0.25
+
+
+BOX_MATCHED = "hand-gesture-yolov8 (box-matched)"
+
+
 def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = "heldout",
                     cache_dir: Path | None = None, gcfg=None, perception_cfg=None,
                     progress: Callable[[str], None] = lambda s: None) -> dict:
@@ -177,5 +214,9 @@ def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = 
         out["all" if src is None else src] = gesture_metrics(
             [res[i][0].label for i in hand], [preds[i] for i in hand],  # type: ignore[misc]
             no_hand=[res[i][0].label for i in idx if preds[i] is None])
+    matched = [i for i, (p, lm) in enumerate(res) if yolo_box_matched(p, lm)]
+    if matched:  # a subset with its own rule; the raw per-source number above stays the headline
+        out[BOX_MATCHED] = gesture_metrics([res[i][0].label for i in matched], [preds[i] for i in matched],  # type: ignore[misc]
+                                           no_hand=[])
     out["split"] = split
     return out

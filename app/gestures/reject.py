@@ -11,7 +11,10 @@ A frame's label is the top class only if all hold, otherwise NONE:
    or for thumb-referenced gestures (THUMBS_UP) the thumb (2 → 4) points up within max_tilt_deg;
    gestures listed as orientation-free skip it (none by default). The features are rotation
    invariant, so without the gate a sideways ONE (ASL G), a downward TWO, a thumbs-down or a
-   sideways fist (ASL J) would count.
+   sideways fist (ASL J) would count;
+5. FIST shape gate (`fist_shape_gate`): a FIST counts only when the thumb sits where a fist puts it
+   (see `fist_shape_ok`); ASL E (thumb tucked low under the fingertips) and O / digit 0 (thumb out
+   to the side, fingertips resting on it) are closed hands the classifier confidently calls FIST.
 """
 
 from __future__ import annotations
@@ -35,6 +38,47 @@ def max_bone_ratio(landmarks: np.ndarray) -> float:
 
 NONE = "NONE"
 
+# FIST shape gate thresholds (palm units of `canonical_2d`). Fitted once as a depth-3 decision tree
+# on TRAINING landmarks only (asl-ai A/S + kinivi Close + synthetic FIST = fist, asl-ai E/M/N/T/O =
+# closed non-fist), weighted 20:1 to keep fists, then rounded; never tuned on the held-out photos.
+# On those training sets it keeps 100 % of A, S, kinivi and synthetic fists and rejects 94 % of E
+# and 95 % of O (M, N, T overlap a fist in these terms and stay the classifier's job); on the
+# training split of the digit photos (not used for the fit) it rejects 38 of 51 digit-0 photos.
+FIST_FAR_FROM_INDEX_PIP = 0.53   # thumb tip → index PIP distance above which the thumb is not on the fingers
+FIST_MAX_THUMB_HEIGHT = 0.14     # ... and a thumb tip not above the knuckle line is tucked under (ASL E)
+FIST_THUMB_OUT_U = -1.25         # thumb tip beyond 1.25 knuckle spans outside the index knuckle: O shape
+FIST_THUMB_OUT_FAR = 0.34        # ... together with a thumb tip this far from the index PIP
+
+
+def fist_geometry(landmarks: np.ndarray) -> tuple[float, float, float]:
+    """(u, v, d6) of the thumb tip in the canonical (upright, right-palm, palm-size) frame.
+
+    u: position along the index → pinky knuckle line (0 at 5, 1 at 17, negative = thumb side);
+    v: height above that line towards the fingers; d6: distance to the index PIP (6).
+    """
+    xy, _ = canonical_2d(landmarks)
+    p5, p17, p4 = xy[5], xy[17], xy[4]
+    d = p17 - p5
+    dd = float(d @ d)
+    if not np.isfinite(dd) or dd <= 1e-12:
+        return float("nan"), float("nan"), float("nan")
+    n = np.array([-d[1], d[0]]) / np.sqrt(dd)
+    if n[1] < 0:  # canonical frame: fingers point to +y
+        n = -n
+    u = float((p4 - p5) @ d / dd)
+    v = float((p4 - 0.5 * (p5 + p17)) @ n)
+    return u, v, float(np.linalg.norm(p4 - xy[6]))
+
+
+def fist_shape_ok(landmarks: np.ndarray) -> bool:
+    """True when the thumb is placed as in a fist (across or beside the curled fingers)."""
+    u, v, d6 = fist_geometry(landmarks)
+    if not (np.isfinite(u) and np.isfinite(v) and np.isfinite(d6)):
+        return False
+    tucked_under = d6 > FIST_FAR_FROM_INDEX_PIP and v <= FIST_MAX_THUMB_HEIGHT
+    o_shape = u <= FIST_THUMB_OUT_U and d6 > FIST_THUMB_OUT_FAR
+    return not (tucked_under or o_shape)
+
 
 @dataclass(frozen=True)
 class RejectRule:
@@ -45,11 +89,13 @@ class RejectRule:
     thumb_referenced: tuple[str, ...] = ("THUMBS_UP",)
     orientation_free: tuple[str, ...] = ()
     max_bone_ratio: float = 1.0
+    fist_shape_gate: bool = True
 
     @staticmethod
     def from_config(cfg) -> "RejectRule":
         return RejectRule(tuple(cfg.vocabulary), cfg.min_confidence, cfg.min_margin, cfg.max_tilt_deg,
-                          tuple(cfg.thumb_referenced), tuple(cfg.orientation_free), cfg.max_bone_ratio)
+                          tuple(cfg.thumb_referenced), tuple(cfg.orientation_free), cfg.max_bone_ratio,
+                          bool(getattr(cfg, "fist_shape_gate", True)))
 
     def orientation_ok(self, label: str, landmarks: np.ndarray) -> bool:
         if label in self.orientation_free:
@@ -79,4 +125,6 @@ class RejectRule:
             return NONE, top_p, raw, "small_margin"
         if not self.orientation_ok(raw, landmarks):
             return NONE, top_p, raw, "orientation"
+        if raw == "FIST" and self.fist_shape_gate and not fist_shape_ok(lm):
+            return NONE, top_p, raw, "fist_shape"
         return raw, top_p, raw, ""

@@ -278,7 +278,8 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
     vocab = tuple(label for label in labels if label != NONE)
     rule = RejectRule(vocab, gcfg.min_confidence, gcfg.min_margin, gcfg.max_tilt_deg,
                       tuple(v for v in gcfg.thumb_referenced if v in vocab),
-                      tuple(v for v in gcfg.orientation_free if v in vocab))
+                      tuple(v for v in gcfg.orientation_free if v in vocab), gcfg.max_bone_ratio,
+                      fist_shape_gate=False)  # landmark-level metric: probability rules only
     metrics: dict = {"labels": list(labels), "feature_version": FEATURE_VERSION, "feature_dim": FEATURE_DIM,
                      "hidden": list(opts.hidden), "temperature": round(temperature, 6),
                      "seed": opts.seed, "options_sha": digest, "training_rows": int(len(ys)),
@@ -323,6 +324,8 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
     cal_preds = [_decide_no_gate(rule, p, labels) for p in GestureClassifier(model_path).predict_features(x_cal)]
     cal_metrics = gesture_metrics([labels[v] for v in y_cal], cal_preds)
     metrics["calibration_fp32"]["all"] = cal_metrics
+    metrics["operating_points_calibration"] = operating_points(
+        rule, GestureClassifier(model_path).predict_features(x_cal), y_cal, labels)
     if opts.write_card:
         from app.gestures.evaluation import plot_confusion
 
@@ -334,6 +337,35 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
 
         write_model_card(opts.out_dir / "MODEL_CARD.md", metrics, opts)
     return TrainResult(model_path, int8_path, metrics, labels)
+
+
+# Reject-threshold grid and the rule that picks from it (docs/gestures.md, "Thresholds"). Picked
+# on the calibration split (held out from fitting, never the held-out photos): the lowest
+# cost = (1 − accuracy) + 3 × accepted-but-wrong + 3 × false activation, because a wrong or
+# spurious command costs more than a rejected gesture (the operator simply holds it again).
+THRESHOLD_GRID = tuple((c, m) for c in (0.5, 0.6, 0.7, 0.8, 0.9, 0.95) for m in (0.1, 0.2, 0.3, 0.5))
+COST_WEIGHT = 3.0
+
+
+def operating_points(rule, probs: np.ndarray, y: np.ndarray, labels: tuple[str, ...]) -> dict:
+    """Probability-rule metrics on the calibration rows for every grid point, and the one picked."""
+    import dataclasses
+
+    from app.gestures.evaluation import gesture_metrics
+
+    truth = [labels[v] for v in y]
+    points = []
+    for conf, margin in THRESHOLD_GRID:
+        r = dataclasses.replace(rule, min_confidence=conf, min_margin=margin)
+        m = gesture_metrics(truth, [_decide_no_gate(r, p, labels) for p in probs])
+        acc, aacc, fa = m["accuracy"] or 0.0, m["accepted_accuracy"] or 0.0, m["false_activation_rate"] or 0.0
+        cost = (1 - acc) + COST_WEIGHT * (1 - aacc) + COST_WEIGHT * fa
+        points.append({"min_confidence": conf, "min_margin": margin, "accuracy": round(acc, 6),
+                       "accepted_but_wrong": round(1 - aacc, 6), "false_activation": round(fa, 6),
+                       "reject_rate": m["reject_rate"], "cost": round(cost, 6)})
+    best = min(points, key=lambda p: (p["cost"], -p["min_confidence"], -p["min_margin"]))
+    return {"rule": f"min (1-accuracy) + {COST_WEIGHT:g}*(accepted-but-wrong) + {COST_WEIGHT:g}*(false activation)",
+            "points": points, "picked": {"min_confidence": best["min_confidence"], "min_margin": best["min_margin"]}}
 
 
 def _fit_mlp(x: np.ndarray, y: np.ndarray, hidden: tuple[int, ...], alpha: float, max_iter: int, seed: int):

@@ -15,7 +15,7 @@ Samples with the wrong shape or non-finite values are dropped and counted (`stat
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np

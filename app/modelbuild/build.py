@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from app.errors import ModelError
 from app.modelbuild import manifest as mf
 from app.modelbuild import source
 from app.modelbuild.convert import CONVERTER_NAME, CONVERTER_VERSION, IR_VERSION, OPSET, ConvertOptions, convert

@@ -26,6 +26,7 @@ import numpy as np
 from app.clock import Clock
 from app.errors import SourceError
 from app.messages import GloveSample
+from app.sources.timeline import TimelineSource
 from firmware_host.protocol import Framing, GloveDecoder, HapticPattern, RawFrame, encode_haptic_pattern
 
 log = logging.getLogger(__name__)
@@ -88,7 +89,7 @@ def iter_recording_samples(path: str | Path, framing: Framing | None = None, rat
         log.warning("glove recording %s ends in a truncated chunk (recorder stopped mid-write)", path)
 
 
-class GloveReplaySource:
+class GloveReplaySource(TimelineSource):
     """LoopSource over a .glv recording (kind "glove")."""
 
     kind = "glove"
@@ -108,19 +109,6 @@ class GloveReplaySource:
         self._timeline = ReplayTimeline(
             lambda: iter_recording_samples(self.path, framing, rate_hz, self.decoder_stats),
             self.kind, self.description, blocking=blocking)
-
-    def open(self, start_s: float = 0.0) -> None:
-        self._timeline.open(start_s)
-
-    def poll(self, now_s: float) -> list[GloveSample]:
-        return self._timeline.poll(now_s)
-
-    @property
-    def finished(self) -> bool:
-        return self._timeline.finished
-
-    def close(self) -> None:
-        self._timeline.close()
 
 
 class GloveSerialSource:

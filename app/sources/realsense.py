@@ -28,6 +28,7 @@ import numpy as np
 
 from app.errors import OptionalDependencyMissing, SourceError
 from app.messages import Frame, Intrinsics
+from app.sources.timeline import TimelineSource
 
 log = logging.getLogger(__name__)
 
@@ -196,7 +197,7 @@ def iter_recording(path: str | Path, lead_in_s: float = DEFAULT_LEAD_IN_S) -> It
             pass
 
 
-class RealSenseReplaySource:
+class RealSenseReplaySource(TimelineSource):
     """LoopSource (kind "camera") over a .db3/.bag recording."""
 
     kind = "camera"
@@ -211,19 +212,6 @@ class RealSenseReplaySource:
         self.description = f"RealSense recording {self.path.name}"
         self._timeline = ReplayTimeline(lambda: iter_recording(self.path), self.kind, self.description,
                                         blocking=blocking, prefetch=8)
-
-    def open(self, start_s: float = 0.0) -> None:
-        self._timeline.open(start_s)
-
-    def poll(self, now_s: float) -> list[Frame]:
-        return self._timeline.poll(now_s)
-
-    @property
-    def finished(self) -> bool:
-        return self._timeline.finished
-
-    def close(self) -> None:
-        self._timeline.close()
 
 
 class RealSenseCameraSource:

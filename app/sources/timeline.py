@@ -172,6 +172,26 @@ class ReplayTimeline:
             self._thread.join(timeout=5.0)
 
 
+class TimelineSource:
+    """Base of the replay sources: the LoopSource methods delegate to `self._timeline`
+    (a ReplayTimeline), which the subclass builds in its constructor."""
+
+    _timeline: "ReplayTimeline"
+
+    def open(self, start_s: float = 0.0) -> None:
+        self._timeline.open(start_s)
+
+    def poll(self, now_s: float) -> list[Any]:
+        return self._timeline.poll(now_s)
+
+    @property
+    def finished(self) -> bool:
+        return self._timeline.finished
+
+    def close(self) -> None:
+        self._timeline.close()
+
+
 class LatestValue:
     """One-slot mailbox from a capture thread to the loop: newest wins, each value taken once."""
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from app.errors import SourceError
 from app.messages import NUM_LANDMARKS, DepthSource, Hand, HandsObservation, Intrinsics
+from app.sources.timeline import TimelineSource
 
 FORMAT_NAME = "handpilot-hand-trace"
 FORMAT_VERSION = 1
@@ -180,7 +181,7 @@ def read_trace_labels(path: str | Path) -> list[str]:
     return out
 
 
-class TraceSource:
+class TraceSource(TimelineSource):
     """LoopSource over a hand trace file: yields HandsObservation (kind "hands")."""
 
     kind = "hands"
@@ -195,16 +196,3 @@ class TraceSource:
         self.description = f"hand trace {self.path.name}"
         self._timeline = ReplayTimeline(lambda: iter_trace(self.path), self.kind, self.description,
                                         blocking=blocking)
-
-    def open(self, start_s: float = 0.0) -> None:
-        self._timeline.open(start_s)
-
-    def poll(self, now_s: float) -> list[HandsObservation]:
-        return self._timeline.poll(now_s)
-
-    @property
-    def finished(self) -> bool:
-        return self._timeline.finished
-
-    def close(self) -> None:
-        self._timeline.close()

@@ -16,6 +16,7 @@ from typing import Any, Iterator
 
 from app.errors import SourceError
 from app.messages import Frame
+from app.sources.timeline import TimelineSource
 
 log = logging.getLogger(__name__)
 
@@ -63,7 +64,7 @@ def iter_video(path: str | Path) -> Iterator[Frame]:
         cap.release()
 
 
-class VideoFileSource:
+class VideoFileSource(TimelineSource):
     kind = "camera"
 
     def __init__(self, path: str | Path, blocking: bool = True) -> None:
@@ -76,19 +77,6 @@ class VideoFileSource:
         self.description = f"video {self.path.name}"
         self._timeline = ReplayTimeline(lambda: iter_video(self.path), self.kind, self.description,
                                         blocking=blocking, prefetch=8)
-
-    def open(self, start_s: float = 0.0) -> None:
-        self._timeline.open(start_s)
-
-    def poll(self, now_s: float) -> list[Frame]:
-        return self._timeline.poll(now_s)
-
-    @property
-    def finished(self) -> bool:
-        return self._timeline.finished
-
-    def close(self) -> None:
-        self._timeline.close()
 
 
 class WebcamSource:

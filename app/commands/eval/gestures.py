@@ -90,6 +90,11 @@ def main(args: argparse.Namespace) -> int:
     if args.by_source:
         out["sources"] = {src: metrics_for([i for i, (p, _) in enumerate(res) if p.source == src])
                           for src in sorted({p.source for p in photos})}
+        from app.gestures.photos import BOX_MATCHED, yolo_box_matched
+
+        matched = [i for i, (p, lm) in enumerate(res) if yolo_box_matched(p, lm)]
+        if matched:  # rule in docs/gestures.md; the raw Roboflow number is the one above
+            out["sources"][BOX_MATCHED] = metrics_for(matched)
     if args.plot:
         plot_confusion(out["confusion"], args.plot, f"gestures on {args.dir or 'shared photos ' + args.split}")
         progress(f"wrote {args.plot}")

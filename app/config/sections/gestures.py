@@ -15,8 +15,8 @@ DEFAULT_VOCABULARY = ("ONE", "TWO", "THREE", "FOUR", "FIVE", "OK", "ROCK", "THUM
 
 @dataclass(frozen=True)
 class GesturesConfig:
-    min_confidence: float = setting(0.7, min=0.0, max=1.0, doc="reject (NONE) below this top probability")
-    min_margin: float = setting(0.2, min=0.0, max=1.0, doc="reject when top-1 minus top-2 probability is smaller")
+    min_confidence: float = setting(0.8, min=0.0, max=1.0, doc="reject (NONE) below this top probability")
+    min_margin: float = setting(0.5, min=0.0, max=1.0, doc="reject when top-1 minus top-2 probability is smaller")
     hold_s: float = setting(0.3, unit="s", min=0.0, max=5.0, doc="a gesture must be held this long to fire")
     dropout_s: float = setting(0.1, unit="s", min=0.0, max=1.0,
                                doc="hysteresis: a held gesture survives other labels / no hand for up to this long; "
@@ -36,6 +36,8 @@ class GesturesConfig:
     max_bone_ratio: float = setting(1.0, min=0.5, max=10.0,
                                     doc="plausibility gate: NONE when a finger bone looks longer in the image than "
                                         "this times the palm size (garbage landmarks; real hands stay below 0.8)")
+    fist_shape_gate: bool = setting(True, doc="FIST counts only when the thumb lies across or beside the curled "
+                                              "fingers (rejects ASL E and O / digit-0 shapes; docs/gestures.md)")
     use_depth: bool = setting(True, doc="use the 3D features (joint angles, distances) when landmarks have z")
     landmarks: str = setting("pixels", choices=("pixels", "metres"),
                              doc="which landmarks of a Hand to classify when it has both (pixels = MediaPipe's own "
