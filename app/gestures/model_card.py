@@ -22,6 +22,23 @@ def _metrics_table(m: dict) -> str:
     return "\n".join(lines)
 
 
+def _operating_points_text(op: dict | None, decision: dict) -> str:
+    """Reject-threshold sweep on the calibration split and the point its rule picks."""
+    if not op:
+        return ""
+    lines = ["### Reject thresholds (calibration split, probability rules only)",
+             f"Picked by the rule {op['rule']} (lowest cost; ties → the higher thresholds): "
+             f"min_confidence {op['picked']['min_confidence']}, min_margin {op['picked']['min_margin']}. "
+             f"This build's defaults: {decision.get('min_confidence')} / {decision.get('min_margin')}.", "",
+             "| min_confidence | min_margin | accuracy | accepted-but-wrong | false activation | reject rate | cost |",
+             "|---|---|---|---|---|---|---|"]
+    for p in op["points"]:
+        lines.append(f"| {p['min_confidence']} | {p['min_margin']} | {_pct(p['accuracy'])} | "
+                     f"{_pct(p['accepted_but_wrong'])} | {_pct(p['false_activation'])} | {_pct(p['reject_rate'])} | "
+                     f"{p['cost']:.4f} |")
+    return "\n".join(lines)
+
+
 def write_model_card(path: Path, metrics: dict, opts) -> None:
     hold = metrics.get("heldout_photos_fp32", {})
     hold8 = metrics.get("heldout_photos_int8", {})
@@ -45,8 +62,13 @@ def write_model_card(path: Path, metrics: dict, opts) -> None:
                    f"{_pct(acc)} — {verdict(None if acc is None else acc >= 0.97)}; accepted-but-wrong ≤ 2 %: "
                    f"{_pct(None if aa is None else 1 - aa)} — {verdict(None if aa is None else 1 - aa <= 0.02)}; "
                    f"false activation ≤ 1 %: {_pct(fa)} — {verdict(None if fa is None else fa <= 0.01)}.\n\n")
-        held_text = targets + ("Full camera decision (our perception stage → features → classifier → reject with the "
-                     "orientation gate), fp32 model:\n\n" + _metrics_table(hold) +
+        dec = metrics.get("decision", {})
+        held_text = targets + ("Full camera decision (our perception stage → features → classifier → reject: "
+                     f"min_confidence {dec.get('min_confidence')}, min_margin {dec.get('min_margin')}, orientation "
+                     f"gate {dec.get('max_tilt_deg')}°, FIST shape gate {'on' if dec.get('fist_shape_gate') else 'off'}), "
+                     "fp32 model. The \"box-matched\" row is the Roboflow subset defined in docs/gestures.md "
+                     "(the hand found is the labelled box; a rule fixed before it was computed); the raw Roboflow "
+                     "row is the one that counts:\n\n" + _metrics_table(hold) +
                      "\n\nint8 model:\n\n" + _metrics_table(hold8) +
                      "\n\nConfusion matrix: `confusion_heldout_photos.png`.")
     else:
@@ -115,6 +137,8 @@ Top-1 accuracy fp32 {_pct(cal.get('top1_accuracy'))}, int8 {_pct(cal8.get('top1_
 
 Confusion matrix: `confusion_calibration.png`.
 
+{_operating_points_text(metrics.get('operating_points_calibration'), metrics.get('decision', {}))}
+
 ## Licences and attribution
 Derived statistics of: kinivi/hand-gesture-recognition-mediapipe (Apache-2.0),
 0Aditya-Singhal0/mediapipe-hand-gesture-recognition (Apache-2.0), borisgraudt/asl-ai (CC0-1.0),
@@ -128,6 +152,9 @@ domain). No data is included in this folder, only the trained weights and metric
   closed-hand ASL letters that look like FIST).
 - The plausibility gate (`gestures.max_bone_ratio`) and the garbage-trained NONE class keep
   non-hands from firing; the orientation gate (`gestures.max_tilt_deg`) decides which in-plane tilts count;
+  the FIST shape gate (`gestures.fist_shape_gate`) refuses closed hands whose thumb is tucked under the
+  fingertips (ASL E) or held out to the side (O, digit 0); ASL M, N, T and J still pass as FIST when the
+  classifier says so;
   the classifier itself is rotation invariant.
 - Handedness is not used: left/right and palm/back views are normalised by mirroring.
 - Real training data for ROCK exists only as synthetic samples.

@@ -13,7 +13,7 @@ A frame's label is the top class only if all hold, otherwise NONE:
    invariant, so without the gate a sideways ONE (ASL G), a downward TWO, a thumbs-down or a
    sideways fist (ASL J) would count;
 5. FIST shape gate (`fist_shape_gate`): a FIST counts only when the thumb sits where a fist puts it
-   (see `fist_shape_ok`); ASL E (thumb tucked low under the fingertips) and O / digit 0 (thumb out
+   (see `fist_shape_ok`); ASL E (thumb tucked in under the fingertips) and O / digit 0 (thumb out
    to the side, fingertips resting on it) are closed hands the classifier confidently calls FIST.
 """
 
@@ -41,20 +41,21 @@ NONE = "NONE"
 # FIST shape gate thresholds (palm units of `canonical_2d`). Fitted once as a depth-3 decision tree
 # on TRAINING landmarks only (asl-ai A/S + kinivi Close + synthetic FIST = fist, asl-ai E/M/N/T/O =
 # closed non-fist), weighted 20:1 to keep fists, then rounded; never tuned on the held-out photos.
-# On those training sets it keeps 100 % of A, S, kinivi and synthetic fists and rejects 94 % of E
-# and 95 % of O (M, N, T overlap a fist in these terms and stay the classifier's job); on the
+# On those training sets it keeps all A, S and synthetic fists and 99.9 % of kinivi's, and rejects
+# 95 % of E, 95 % of O and 12 % of M (N, T overlap a fist in these terms: the classifier's job); on the
 # training split of the digit photos (not used for the fit) it rejects 38 of 51 digit-0 photos.
 FIST_FAR_FROM_INDEX_PIP = 0.53   # thumb tip → index PIP distance above which the thumb is not on the fingers
-FIST_MAX_THUMB_HEIGHT = 0.14     # ... and a thumb tip not above the knuckle line is tucked under (ASL E)
+FIST_MAX_TUCK_DROP = 0.14        # ... and a tip at most this far below the knuckle line is tucked in (ASL E)
 FIST_THUMB_OUT_U = -1.25         # thumb tip beyond 1.25 knuckle spans outside the index knuckle: O shape
 FIST_THUMB_OUT_FAR = 0.34        # ... together with a thumb tip this far from the index PIP
 
 
 def fist_geometry(landmarks: np.ndarray) -> tuple[float, float, float]:
-    """(u, v, d6) of the thumb tip in the canonical (upright, right-palm, palm-size) frame.
+    """(u, drop, d6) of the thumb tip in the canonical (upright, right-palm, palm-size) frame.
 
     u: position along the index → pinky knuckle line (0 at 5, 1 at 17, negative = thumb side);
-    v: height above that line towards the fingers; d6: distance to the index PIP (6).
+    drop: distance below that line, towards the wrist (negative = above it, towards the fingers);
+    d6: distance to the index PIP (6). NaN for a degenerate hand.
     """
     xy, _ = canonical_2d(landmarks)
     p5, p17, p4 = xy[5], xy[17], xy[4]
@@ -63,28 +64,33 @@ def fist_geometry(landmarks: np.ndarray) -> tuple[float, float, float]:
     if not np.isfinite(dd) or dd <= 1e-12:
         return float("nan"), float("nan"), float("nan")
     n = np.array([-d[1], d[0]]) / np.sqrt(dd)
-    if n[1] < 0:  # canonical frame: fingers point to +y
+    if n[1] < 0:  # canonical frame: image y grows downwards, the wrist lies below the knuckles
         n = -n
     u = float((p4 - p5) @ d / dd)
-    v = float((p4 - 0.5 * (p5 + p17)) @ n)
-    return u, v, float(np.linalg.norm(p4 - xy[6]))
+    drop = float((p4 - 0.5 * (p5 + p17)) @ n)
+    return u, drop, float(np.linalg.norm(p4 - xy[6]))
 
 
 def fist_shape_ok(landmarks: np.ndarray) -> bool:
-    """True when the thumb is placed as in a fist (across or beside the curled fingers)."""
-    u, v, d6 = fist_geometry(landmarks)
-    if not (np.isfinite(u) and np.isfinite(v) and np.isfinite(d6)):
+    """True when the thumb is placed as in a fist: on or beside the curled fingers.
+
+    Refused: a thumb tip far from the index PIP that sits above or just below the knuckle line
+    (tucked in under the fingertips, ASL E), or one held out past the index side away from the
+    index PIP (the O / digit-0 ring).
+    """
+    u, drop, d6 = fist_geometry(landmarks)
+    if not (np.isfinite(u) and np.isfinite(drop) and np.isfinite(d6)):
         return False
-    tucked_under = d6 > FIST_FAR_FROM_INDEX_PIP and v <= FIST_MAX_THUMB_HEIGHT
+    tucked_in = d6 > FIST_FAR_FROM_INDEX_PIP and drop <= FIST_MAX_TUCK_DROP
     o_shape = u <= FIST_THUMB_OUT_U and d6 > FIST_THUMB_OUT_FAR
-    return not (tucked_under or o_shape)
+    return not (tucked_in or o_shape)
 
 
 @dataclass(frozen=True)
 class RejectRule:
     vocabulary: tuple[str, ...]
-    min_confidence: float = 0.7
-    min_margin: float = 0.2
+    min_confidence: float = 0.8   # same defaults as GesturesConfig
+    min_margin: float = 0.5
     max_tilt_deg: float = 60.0
     thumb_referenced: tuple[str, ...] = ("THUMBS_UP",)
     orientation_free: tuple[str, ...] = ()

@@ -286,7 +286,11 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
                      "data": provenance,
                      "calibration": {"ece_before": round(expected_calibration_error(p_raw, y_cal), 6),
                                      "ece_after": round(expected_calibration_error(p_cal, y_cal), 6),
-                                     "n": int(len(y_cal))}}
+                                     "n": int(len(y_cal))},
+                     # The full camera decision the held-out photos are scored with (config defaults).
+                     "decision": {"min_confidence": gcfg.min_confidence, "min_margin": gcfg.min_margin,
+                                  "max_tilt_deg": gcfg.max_tilt_deg, "fist_shape_gate": gcfg.fist_shape_gate,
+                                  "max_bone_ratio": gcfg.max_bone_ratio}}
     from app.gestures.evaluation import gesture_metrics
 
     for name, path in (("fp32", model_path), ("int8", int8_path)):

@@ -31,6 +31,25 @@ def test_features_ignore_position_size_rotation_and_mirroring(g, seed, roll, pit
     assert np.allclose(features(moved), f, atol=2e-4)
 
 
+
+@settings(max_examples=60, deadline=None)
+@given(g=st.sampled_from(["FIST", "NONE_O", "NONE_X", "THUMBS_UP", "ONE"]), seed=st.integers(0, 2**31 - 1),
+       dx=st.floats(-500, 500), dy=st.floats(-500, 500), scale=st.floats(0.2, 5.0), rot=st.floats(-180, 180),
+       mirror=st.booleans())
+def test_fist_shape_gate_ignores_position_size_rotation_and_mirroring(g, seed, dx, dy, scale, rot, mirror):
+    from app.gestures.reject import fist_geometry, fist_shape_ok
+
+    rng = np.random.default_rng(seed)
+    lm = project(pose_landmarks(g, rng=rng, shape=random_shape(rng), yaw_deg=float(rng.uniform(-40, 40))))
+    c, s = np.cos(np.radians(rot)), np.sin(np.radians(rot))
+    moved = lm.copy()
+    moved[:, :2] = lm[:, :2] @ np.array([[c, -s], [s, c]]).T
+    if mirror:
+        moved[:, 0] *= -1
+    moved = moved * scale + np.array([dx, dy, 0.0])
+    assert np.allclose(fist_geometry(moved), fist_geometry(lm), atol=1e-6)
+    assert fist_shape_ok(moved) == fist_shape_ok(lm)
+
 labels = st.lists(st.sampled_from(["ONE", "TWO", "NONE"]), min_size=1, max_size=120)
 
 

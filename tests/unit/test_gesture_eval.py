@@ -98,3 +98,36 @@ def test_shared_photo_labels_follow_the_documented_mapping_and_split():
     assert {p.split for p in photos if p.source == "asl-letters"} == {"heldout"}
     digits = [p for p in photos if p.source == "sign-language-digits"]
     assert 0.4 < sum(p.split == "heldout" for p in digits) / len(digits) < 0.6
+
+
+def test_yolo_box_matched_rule_checks_the_found_hand_against_the_source_box(tmp_path):
+    import cv2
+    import numpy as np
+
+    from app.gestures.datasets import Photo
+    from app.gestures.photos import yolo_box_matched
+
+    img_dir, lab_dir = tmp_path / "valid" / "images", tmp_path / "valid" / "labels"
+    img_dir.mkdir(parents=True)
+    lab_dir.mkdir(parents=True)
+    img = img_dir / "a.jpg"
+    cv2.imwrite(str(img), np.zeros((100, 200, 3), np.uint8))
+    (lab_dir / "a.txt").write_text("0 0.5 0.5 0.4 0.6\n")   # box x 60..140, y 20..80 px
+    ph = Photo(img, "FIVE", "hand-gesture-yolov8", "0", "heldout")
+    inside = np.zeros((21, 3))
+    inside[:, 0] = np.linspace(70, 130, 21)
+    inside[:, 1] = np.linspace(25, 75, 21)
+    assert yolo_box_matched(ph, inside)
+    elsewhere = inside.copy()
+    elsewhere[:, 0] -= 65   # centre at x 35: outside the box
+    assert not yolo_box_matched(ph, elsewhere)
+    tiny = np.zeros((21, 3))
+    tiny[:, 0] = np.linspace(99, 101, 21)   # centre inside but IoU ~0
+    tiny[:, 1] = np.linspace(49, 51, 21)
+    assert not yolo_box_matched(ph, tiny)
+    assert not yolo_box_matched(ph, None)
+    import dataclasses
+
+    assert not yolo_box_matched(dataclasses.replace(ph, source="asl-letters"), inside)
+    (lab_dir / "a.txt").unlink()
+    assert not yolo_box_matched(ph, inside)

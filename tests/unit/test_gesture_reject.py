@@ -95,3 +95,58 @@ def test_by_default_a_sideways_fist_does_not_count():
     rule = RejectRule.from_config(GesturesConfig())
     assert rule.decide(probs(FIST=0.95), LABELS, pose_landmarks("FIST"))[0] == "FIST"
     assert rule.decide(probs(FIST=0.95), LABELS, pose_landmarks("FIST", yaw_deg=95))[0::3] == ("NONE", "orientation")
+
+
+def _fist_with_thumb_tip(where: str) -> np.ndarray:
+    """The canonical fist with its thumb tip moved: 'e' = tucked in at the knuckle line on the ring
+    side, far from the index (ASL E), 'o' = held out beyond the index side (O / digit 0)."""
+    p = pose_landmarks("FIST")
+    if where == "e":
+        p[4] = 0.5 * (p[13] + p[17]) + 0.05 * (p[0] - p[9])
+    elif where == "o":
+        p[4] = p[5] + 1.5 * (p[5] - p[17])
+    return p
+
+
+def test_fist_shape_gate_passes_fists_and_refuses_e_and_o_shaped_closed_hands():
+    from app.gestures.reject import fist_shape_ok
+    from app.gestures.synth import project
+    from app.handmodel import random_shape
+
+    assert fist_shape_ok(pose_landmarks("FIST"))
+    rng = np.random.default_rng(11)
+    passed = []
+    for _ in range(200):
+        lm = project(pose_landmarks("FIST", rng=rng, shape=random_shape(rng), roll_deg=rng.uniform(-30, 30),
+                                    pitch_deg=rng.uniform(-20, 20), yaw_deg=rng.uniform(-50, 50),
+                                    handedness=("Right", "Left")[int(rng.integers(2))]))
+        passed.append(fist_shape_ok(lm))
+    assert np.mean(passed) >= 0.97
+    for where in ("e", "o"):
+        lm = _fist_with_thumb_tip(where)
+        assert not fist_shape_ok(lm), where
+        mirrored = lm * np.array([-1.0, 1.0, 1.0])  # a left hand: the gate works in the canonical frame
+        assert not fist_shape_ok(mirrored), where
+        assert not fist_shape_ok(project(lm)), where
+    degenerate = np.zeros((21, 3))
+    assert not fist_shape_ok(degenerate)
+
+
+def test_fist_shape_gate_only_judges_fist_and_can_be_switched_off():
+    lm = _fist_with_thumb_tip("e")
+    assert RULE.decide(probs(FIST=0.95), LABELS, pose_landmarks("FIST"))[0] == "FIST"
+    label, conf, raw, reason = RULE.decide(probs(FIST=0.95), LABELS, lm)
+    assert (label, raw, reason) == ("NONE", "FIST", "fist_shape") and conf == pytest.approx(0.95)
+    off = RejectRule(("ONE", "TWO", "THUMBS_UP", "FIST"), fist_shape_gate=False)
+    assert off.decide(probs(FIST=0.95), LABELS, lm)[0] == "FIST"
+    one = pose_landmarks("ONE")
+    one[4] = lm[4] - lm[0] + one[0]  # same odd thumb on a ONE: not the FIST gate's business
+    assert RULE.decide(probs(ONE=0.95), LABELS, one)[0] == "ONE"
+
+
+def test_config_switches_the_fist_gate():
+    from app.config.sections.gestures import GesturesConfig
+    import dataclasses
+
+    assert RejectRule.from_config(GesturesConfig()).fist_shape_gate is True
+    assert RejectRule.from_config(dataclasses.replace(GesturesConfig(), fist_shape_gate=False)).fist_shape_gate is False

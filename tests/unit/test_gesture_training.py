@@ -78,3 +78,28 @@ def test_cli_train_with_operator_samples_adds_a_new_label(tmp_path):
     clf = GestureClassifier(out / "gesture_classifier.onnx")
     assert "WAVE" in clf.labels and clf.labels[-1] == "NONE"
     assert "operator:samples" in json.loads((out / "metrics.json").read_text())["data"]
+
+
+def test_threshold_sweep_scores_every_grid_point_and_picks_the_lowest_cost():
+    import numpy as np
+
+    from app.gestures.reject import RejectRule
+    from app.gestures.training import COST_WEIGHT, THRESHOLD_GRID, operating_points
+
+    labels = ("ONE", "NONE")
+    rule = RejectRule(("ONE",))
+    # ONE rows at p = 0.92, 0.85, 0.75, 0.65; NONE rows, one of which the model calls ONE at 0.85.
+    p_one = np.array([0.92, 0.85, 0.75, 0.65, 0.1, 0.2, 0.85])
+    probs = np.stack([p_one, 1 - p_one], axis=1)
+    y = np.array([0, 0, 0, 0, 1, 1, 1])
+    op = operating_points(rule, probs, y, labels)
+    assert len(op["points"]) == len(THRESHOLD_GRID)
+    for p in op["points"]:
+        assert p["cost"] == pytest.approx((1 - p["accuracy"]) + COST_WEIGHT * p["accepted_but_wrong"]
+                                          + COST_WEIGHT * p["false_activation"], abs=1e-5)
+    best = min(p["cost"] for p in op["points"])
+    picked = [p for p in op["points"] if (p["min_confidence"], p["min_margin"]) ==
+              (op["picked"]["min_confidence"], op["picked"]["min_margin"])][0]
+    assert picked["cost"] == best
+    # 0.9 rejects the false ONE (p 0.85): FA 0, accuracy 1/4 → cost 0.75; 0.95 rejects all ONEs (cost 1)
+    assert op["picked"]["min_confidence"] == 0.9
