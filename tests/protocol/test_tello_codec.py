@@ -7,7 +7,7 @@ import math
 import pytest
 from hypothesis import given, strategies as st
 
-from app.commands.bench.tello_wire import interval_stats
+from app.wirestats import stream_stats as interval_stats
 from app.config import config_from_dict
 from app.errors import ConfigError
 from app.vehicles.tello import rc_text, rc_values, state_fields

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Sequence
+
+from app.wirestats import stream_stats
 
 NAME = "tello-wire"
 HELP = "rc rate and jitter on the wire (TelloVehicle → UDP Tello simulator, kernel timestamps)"
@@ -31,32 +32,6 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="run the simulator in this process (default: its own process, so its work "
                              "does not compete with the link for the GIL)")
     parser.add_argument("--plot", default=None, metavar="PNG", help="also write interval histogram + trace as PNG")
-
-
-def interval_stats(times_s: Sequence[float], nominal_period_s: float) -> dict[str, float]:
-    """Rate and jitter of a packet stream from its arrival times (seconds, any epoch)."""
-    import numpy as np
-
-    t = np.asarray(sorted(times_s), dtype=float)
-    if t.size < 3:
-        raise ValueError(f"need at least 3 packets to measure a rate, got {t.size}")
-    d = np.diff(t)
-    dev = d - nominal_period_s
-    return {
-        "packets": int(t.size),
-        "span_s": float(t[-1] - t[0]),
-        "rate_hz": float((t.size - 1) / (t[-1] - t[0])),
-        "nominal_rate_hz": float(1.0 / nominal_period_s),
-        "interval_mean_ms": float(d.mean() * 1e3),
-        "interval_std_ms": float(d.std() * 1e3),
-        "interval_min_ms": float(d.min() * 1e3),
-        "interval_p50_ms": float(np.percentile(d, 50) * 1e3),
-        "interval_p95_ms": float(np.percentile(d, 95) * 1e3),
-        "interval_p99_ms": float(np.percentile(d, 99) * 1e3),
-        "interval_max_ms": float(d.max() * 1e3),
-        "jitter_abs_p99_ms": float(np.percentile(np.abs(dev), 99) * 1e3),
-        "gaps_over_1_5_periods": int(np.sum(d > 1.5 * nominal_period_s)),
-    }
 
 
 def _sim_process(settings, conn) -> None:
@@ -212,7 +187,7 @@ def main(args: argparse.Namespace) -> int:
     packets = [(t, k) for t, k in sim.rc_arrivals() if t_start <= t <= t_end]
     have_kernel = bool(packets) and all(k is not None for _, k in packets)
     times = [k if have_kernel else t for t, k in packets]  # type: ignore[misc]
-    stats = interval_stats(times, 1.0 / rate_hz)
+    stats = stream_stats(times, 1.0 / rate_hz)
     report = {"bench": "tello-wire", "timestamps": "kernel SO_TIMESTAMPNS" if have_kernel else "simulator clock",
               "rc_rate_hz_setting": rate_hz, "loop_hz": loop_hz, "gil_load_threads": args.gil_load,
               "switch_interval_ms": round(sys.getswitchinterval() * 1000.0, 3),
