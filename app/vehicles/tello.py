@@ -665,6 +665,11 @@ class TelloVehicle(Vehicle):
             outage = wall - (self._link_lost_wall_s or wall)
             self._link_lost_wall_s = None
             self._emit("link_restored", outage_s=round(outage, 3))
+            if self._state is VehicleState.LANDING and self._wire is not None:
+                # The `land` sent during the outage was lost and its job may wait up to land_timeout_s:
+                # say it again now; the waiting job takes whichever reply comes.
+                log.warning("tello: link back while landing: re-sending land")
+                self._wire.send("land")
         if not self._link_ok and not self._reconnect_pending and \
                 wall - self._last_reconnect_wall_s >= t.reconnect_interval_s:
             self._reconnect_pending = True
@@ -774,7 +779,7 @@ class TelloVehicle(Vehicle):
                         on_ground = reply is None and not airborne_guess and self._link_ok
                         self._state = VehicleState.LANDED if on_ground else VehicleState.FLYING
                         self._motor_change_wall_s = self._wall.now_s()
-                    self._emit("land_failed", reason=reason, **job.detail)
+                    self._emit("land_failed", reason=reason, requested_by=job.detail.get("reason", ""))
             elif job.kind == "stop":
                 self._stop_pending = False
                 if not ok:

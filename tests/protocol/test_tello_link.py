@@ -285,6 +285,22 @@ def test_wifi_outage_mid_flight_is_reported_and_the_flight_goes_on(rig):
     p.wait_for("land_done")
 
 
+def test_land_asked_during_an_outage_goes_out_as_soon_as_the_link_is_back(rig):
+    sim, v, p = rig.flying()
+    sim.set_radio(False)
+    p.wait_for("link_lost", 5.0, command=(CommandKind.HOVER,))
+    p.cmd(CommandKind.LAND)                       # lost in the air: the land job waits for a reply
+    p.run(0.5)
+    assert sim.snapshot().state is VehicleState.FLYING
+    sim.set_radio(True)
+    p.wait_for("link_restored", 5.0)
+    # Well before the land job's own timeout (land_timeout_s) the drone is landing.
+    assert p.run(3.0, until=lambda: sim.snapshot().state in (VehicleState.LANDING, VehicleState.LANDED)), \
+        "land was not re-sent when the link came back"
+    assert p.run(10.0, until=lambda: v.state is VehicleState.LANDED), p.types()
+    assert sim.snapshot().state is VehicleState.LANDED
+
+
 def test_loop_alive_but_no_fresh_commands_hovers_and_keeps_the_drone_up(rig):
     sim, v, p = rig.flying(auto_land_s=1.5)
     p.run(0.6, command=(CommandKind.VELOCITY, 0.6, 0.0, 0.0, 0.0))
