@@ -10,7 +10,15 @@ depend on where the gesture starts inside the window to the sample:
 - accel mean/std/min/max, start/end tilt and its change, and 8 time-bin means (posture);
 - cumulative rotation angle per axis (max, min, final, |max|, 8 bin means), its magnitude per IMU,
   and the rotation of each finger relative to the back of the hand (IMU 0);
-- the share of motion energy each IMU carries (which fingers move).
+- the share of motion energy each IMU carries (which fingers move);
+- (version 2) the same motion re-described over the gesture's own active span instead of the fixed
+  window: gyro, cumulative-angle and accel means in 8 bins between the first and last frame whose
+  motion energy exceeds SPAN_FRACTION of the window's peak, the span length, and the gyro bins
+  divided by the peak energy. Operators differ in speed and amplitude (lu2023 subject 7 holds most
+  gestures above the trigger longer than the others: UM 220 frames against 110–205); bins over the
+  fixed window smear a slow gesture over more bins and a fast one over fewer, bins over the span do
+  not, and the peak-scaled bins keep the shape when the amplitude differs. Leave-one-subject-out
+  recognition 94.0 % → 96.1 % (docs/glove.md).
 
 The band-pass is a 2nd-order Butterworth 0.5–20 Hz at 200 Hz (two biquads). Its coefficients were
 designed once with scipy (`scipy.signal.butter(2, [0.5, 20], 'bandpass', fs=200, output='sos')`)
@@ -21,8 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 
-FEATURE_VERSION = 1
+FEATURE_VERSION = 2
 NUM_BINS = 8
+SPAN_FRACTION = 0.3   # share of the window's peak motion energy that marks the gesture's active span
+MIN_SPAN_FRAMES = 8   # a span is at least this long (one frame per bin), so its bins are defined
 NOMINAL_DT_S = 1.0 / 200.0
 START_FRAMES = 10   # frames averaged for the start posture
 END_FRAMES = 20     # frames averaged for the end posture
@@ -102,8 +112,34 @@ def window_features(gyro_deg_s: np.ndarray, accel_g: np.ndarray, gyro_bp_deg_s: 
         cum_mag.max(0), cum_mag[-1], rel.max(0),
         tilt,
     ]
+    s0, s1, peak = active_span(G)
+    gyro_span_bins = _bin_means(G[s0:s1], NUM_BINS)
+    parts += [
+        gyro_span_bins.ravel(), _bin_means(cum[s0:s1], NUM_BINS).ravel(), _bin_means(A[s0:s1], NUM_BINS).ravel(),
+        [float(s1 - s0)],
+        (gyro_span_bins / (peak + 1e-6)).ravel(),
+    ]
     return np.concatenate(parts).astype(np.float32)
 
 
+def active_span(gyro_flat_deg_s: np.ndarray) -> tuple[int, int, float]:
+    """(first, one past last, peak energy) of the frames whose Σ|gyro| exceeds SPAN_FRACTION of the peak.
+
+    A still window (peak 0) spans the whole window. The span is widened to MIN_SPAN_FRAMES (inside
+    the window) so every bin has at least one frame."""
+    w = len(gyro_flat_deg_s)
+    e = np.abs(gyro_flat_deg_s).sum(axis=1)
+    peak = float(e.max()) if w else 0.0
+    act = np.flatnonzero(e > SPAN_FRACTION * peak) if peak > 0 else np.zeros(0, dtype=int)
+    if len(act) == 0:
+        return 0, w, peak
+    n = min(MIN_SPAN_FRAMES, w)
+    s0 = min(int(act[0]), w - n)
+    s1 = max(int(act[-1]) + 1, s0 + n)
+    return s0, s1, peak
+
+
 def feature_length() -> int:
-    return 18 * 12 + 18 * NUM_BINS * 2 + 6 + 18 * 4 + 18 * NUM_BINS + 6 + 6 + 18 + 6
+    base = 18 * 12 + 18 * NUM_BINS * 2 + 6 + 18 * 4 + 18 * NUM_BINS + 6 + 6 + 18 + 6
+    span = 18 * NUM_BINS * 3 + 1 + 18 * NUM_BINS
+    return base + span
