@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from app.errors import ConfigError
+
 
 def stream_stats(times_s: Sequence[float], nominal_period_s: float) -> dict[str, float]:
     """Rate and jitter of a packet stream from its arrival times (seconds, any epoch)."""
@@ -29,3 +31,10 @@ def stream_stats(times_s: Sequence[float], nominal_period_s: float) -> dict[str,
         "jitter_abs_p99_ms": float(np.percentile(np.abs(dev), 99) * 1e3),
         "gaps_over_1_5_periods": int(np.sum(d > 1.5 * nominal_period_s)),
     }
+
+
+def check_range(option: str, value: float, lo: float, hi: float, unit: str = "") -> float:
+    """Validate a benchmark option the way config values are validated (names the option and range)."""
+    if not lo <= value <= hi:
+        raise ConfigError(f"{option}: {value} is out of range; allowed: {lo:g}..{hi:g}{' ' + unit if unit else ''}")
+    return value

@@ -28,7 +28,7 @@ import numpy as np
 
 from app.errors import OptionalDependencyMissing, SourceError
 from app.messages import Frame, Intrinsics
-from app.sources.timeline import TimelineSource
+from app.sources.timeline import CaptureSource, TimelineSource
 
 log = logging.getLogger(__name__)
 
@@ -214,7 +214,7 @@ class RealSenseReplaySource(TimelineSource):
                                         blocking=blocking, prefetch=8)
 
 
-class RealSenseCameraSource:
+class RealSenseCameraSource(CaptureSource):
     """LoopSource (kind "camera") for a live camera. Frames are stamped with the loop clock on arrival.
 
     A capture thread waits for framesets and keeps only the newest; alignment and conversion run
@@ -271,19 +271,6 @@ class RealSenseCameraSource:
             except RuntimeError:
                 pass
             self._pipeline = None
-
-    def open(self, start_s: float = 0.0) -> None:
-        self._capture.open(start_s)
-
-    def poll(self, now_s: float) -> list[Frame]:
-        return self._capture.poll(now_s)
-
-    @property
-    def finished(self) -> bool:
-        return False
-
-    def close(self) -> None:
-        self._capture.close()
 
 
 def write_recording(path: str | Path, frames: Iterator[tuple[np.ndarray, np.ndarray | None]] | list,

@@ -192,6 +192,26 @@ class TimelineSource:
         self._timeline.close()
 
 
+class CaptureSource:
+    """Base of the live sources: the LoopSource methods delegate to `self._capture` (a LiveCapture,
+    built by the subclass). A live device never "finishes": unplugging it is a SourceError."""
+
+    _capture: "LiveCapture"
+
+    def open(self, start_s: float = 0.0) -> None:
+        self._capture.open(start_s)
+
+    def poll(self, now_s: float) -> list[Any]:
+        return self._capture.poll(now_s)
+
+    @property
+    def finished(self) -> bool:
+        return False
+
+    def close(self) -> None:
+        self._capture.close()
+
+
 class LatestValue:
     """One-slot mailbox from a capture thread to the loop: newest wins, each value taken once."""
 

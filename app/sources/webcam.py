@@ -16,7 +16,7 @@ from typing import Any, Iterator
 
 from app.errors import SourceError
 from app.messages import Frame
-from app.sources.timeline import TimelineSource
+from app.sources.timeline import CaptureSource, TimelineSource
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +79,7 @@ class VideoFileSource(TimelineSource):
                                         blocking=blocking, prefetch=8)
 
 
-class WebcamSource:
+class WebcamSource(CaptureSource):
     """Live OpenCV camera (kind "camera")."""
 
     kind = "camera"
@@ -129,16 +129,3 @@ class WebcamSource:
         if self._cap is not None:
             self._cap.release()
             self._cap = None
-
-    def open(self, start_s: float = 0.0) -> None:
-        self._capture.open(start_s)
-
-    def poll(self, now_s: float) -> list[Frame]:
-        return self._capture.poll(now_s)
-
-    @property
-    def finished(self) -> bool:
-        return False
-
-    def close(self) -> None:
-        self._capture.close()

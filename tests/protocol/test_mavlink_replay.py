@@ -10,29 +10,17 @@ lands, so the report must show a take-off and a landing. The full demo is
 
 from __future__ import annotations
 
-import json
 
 import pytest
 
 from app.config import config_from_dict, config_to_dict, load_config
 from tests.protocol.mavlink_peer import start_sim
+from tests.demo_support import demo_prefix
 
 PREFIX_S = 4.5   # the demo asks for the take-off within its first 3 s
 
 
-def _demo_prefix(tmp_path, seconds: float):
-    from app.wiring import DEMO_TRACE
-
-    lines = DEMO_TRACE.read_text(encoding="utf-8").splitlines()
-    header, frames = lines[0], []
-    for line in lines[1:]:
-        if json.loads(line)["t"] > seconds:
-            break
-        frames.append(line)
-    assert frames, "the bundled demo has no frames"
-    out = tmp_path / "demo_prefix.jsonl"
-    out.write_text("\n".join([header, *frames]) + "\n", encoding="utf-8")
-    return out
+_demo_prefix = demo_prefix
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])

@@ -10,7 +10,6 @@ report must show a take-off and a landing. The full demo is `handpilot replay <d
 
 from __future__ import annotations
 
-import json
 import socket
 import threading
 
@@ -18,23 +17,12 @@ import pytest
 
 from app.config import config_from_dict, config_to_dict, load_config
 from app.sims.tello import TelloSimSettings, TelloSimulator
+from tests.demo_support import demo_prefix
 
 PREFIX_S = 6.0   # the demo takes off (OK then ONE) within its first 3 s, then idles while climbing
 
 
-def _demo_prefix(tmp_path, seconds: float):
-    from app.wiring import DEMO_TRACE
-
-    lines = DEMO_TRACE.read_text(encoding="utf-8").splitlines()
-    header, frames = lines[0], []
-    for line in lines[1:]:
-        if json.loads(line)["t"] > seconds:
-            break
-        frames.append(line)
-    assert frames, "the bundled demo has no frames"
-    out = tmp_path / "demo_prefix.jsonl"
-    out.write_text("\n".join([header, *frames]) + "\n", encoding="utf-8")
-    return out
+_demo_prefix = demo_prefix
 
 
 def test_replay_of_the_demo_flies_the_tello_simulator_and_reports_takeoff_and_landing(tmp_path):

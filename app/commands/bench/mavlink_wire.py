@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from app.wirestats import stream_stats
+from app.wirestats import check_range, stream_stats
 
 NAME = "mavlink-wire"
 HELP = "MAVLink setpoint rate and jitter on the wire (MavlinkVehicle -> UDP MAVLink simulator)"
@@ -119,19 +119,16 @@ def main(args: argparse.Namespace) -> int:
 
     from app.clock import MonotonicClock
     from app.config import load_config
-    from app.errors import ConfigError, VehicleError
+    from app.errors import VehicleError
     from app.messages import CommandKind, VehicleCommand
     from app.vehicles.mavlink import MavlinkVehicle
 
     app_cfg = load_config(args.config)
     rate_hz = args.rate_hz if args.rate_hz is not None else app_cfg.vehicle.mavlink.setpoint_rate_hz
     loop_hz = args.loop_hz if args.loop_hz is not None else app_cfg.loop.control_rate_hz
-    if not 10.0 <= rate_hz <= 50.0:
-        raise ConfigError(f"--rate-hz: {rate_hz} is out of range; allowed: 10..50 Hz")
-    if not 5.0 <= loop_hz <= 200.0:
-        raise ConfigError(f"--loop-hz: {loop_hz} is out of range; allowed: 5..200 Hz")
-    if not 1.0 <= args.duration_s <= 600.0:
-        raise ConfigError(f"--duration-s: {args.duration_s} is out of range; allowed: 1..600 s")
+    check_range("--rate-hz", rate_hz, 10.0, 50.0, "Hz")
+    check_range("--loop-hz", loop_hz, 5.0, 200.0, "Hz")
+    check_range("--duration-s", args.duration_s, 1.0, 600.0, "s")
 
     sim = _SimHandle(args.flavour, args.sim_in_process)
     mav = dataclasses.replace(app_cfg.vehicle.mavlink, connection=f"udpout:127.0.0.1:{sim.port}",

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from app.wirestats import stream_stats
+from app.wirestats import check_range, stream_stats
 
 NAME = "tello-wire"
 HELP = "rc rate and jitter on the wire (TelloVehicle → UDP Tello simulator, kernel timestamps)"
@@ -103,14 +103,10 @@ def main(args: argparse.Namespace) -> int:
     app_cfg = load_config(args.config)
     rate_hz = args.rate_hz if args.rate_hz is not None else app_cfg.vehicle.tello.rc_rate_hz
     loop_hz = args.loop_hz if args.loop_hz is not None else app_cfg.loop.control_rate_hz
-    if not 5.0 <= rate_hz <= 50.0:
-        raise ConfigError(f"--rate-hz: {rate_hz} is out of range; allowed: 5..50 Hz")
-    if not 5.0 <= loop_hz <= 200.0:
-        raise ConfigError(f"--loop-hz: {loop_hz} is out of range; allowed: 5..200 Hz")
-    if not 1.0 <= args.duration_s <= 600.0:
-        raise ConfigError(f"--duration-s: {args.duration_s} is out of range; allowed: 1..600 s")
-    if not 0 <= args.gil_load <= 8:
-        raise ConfigError(f"--gil-load: {args.gil_load} is out of range; allowed: 0..8")
+    check_range("--rate-hz", rate_hz, 5.0, 50.0, "Hz")
+    check_range("--loop-hz", loop_hz, 5.0, 200.0, "Hz")
+    check_range("--duration-s", args.duration_s, 1.0, 600.0, "s")
+    check_range("--gil-load", args.gil_load, 0, 8, "")
     if args.switch_interval_ms is not None:
         if not 0.1 <= args.switch_interval_ms <= 100.0:
             raise ConfigError(f"--switch-interval-ms: {args.switch_interval_ms} is out of range; allowed: 0.1..100")
