@@ -42,15 +42,15 @@ perception:
   assumed_hfov_deg: 60.0  # horizontal field of view assumed when a frame has no intrinsics [deg, 20.0..170.0]
 
 gestures:
-  min_confidence: 0.8  # reject (NONE) below this top probability [0.0..1.0]
-  min_margin: 0.5  # reject when top-1 minus top-2 probability is smaller [0.0..1.0]
+  min_confidence: 0.5  # reject (NONE) below this top probability [0.0..1.0]
+  min_margin: 0.3  # reject when top-1 minus top-2 probability is smaller [0.0..1.0]
   hold_s: 0.3  # a gesture must be held this long to fire [s, 0.0..5.0]
   dropout_s: 0.1  # hysteresis: a held gesture survives other labels / no hand for up to this long; a longer break ends it, and the same gesture must be held again to fire again [s, 0.0..1.0]
   vocabulary: [ONE, TWO, THREE, FOUR, FIVE, OK, ROCK, THUMBS_UP, FIST]  # labels that may fire; any other model label (and NONE) is reported as NONE
   model: gestures/gesture_classifier.onnx  # classifier ONNX file, relative to the models folder (app.paths.models_dir()) or absolute
   max_tilt_deg: 60.0  # orientation gate: a gesture counts only while the hand (wrist → middle knuckle) is within this angle of upright in the image [deg, 5.0..180.0]
   thumb_referenced: [THUMBS_UP]  # gestures whose gate measures the thumb (2 → 4) instead of the hand axis
-  orientation_free: []  # gestures that count at any in-plane orientation (none by default: a sideways or upside-down fist is more often a passing hand or ASL J than a command)
+  orientation_free: [THREE, FOUR, FIVE]  # gestures that count at any in-plane orientation (THREE, FOUR, FIVE only complete ROCK→N speed sequences; ONE, TWO, OK and FIST keep the gate: a sideways index is pointing, a sideways fist ASL J)
   max_bone_ratio: 1.0  # plausibility gate: NONE when a finger bone looks longer in the image than this times the palm size (garbage landmarks; real hands stay below 0.8) [0.5..10.0]
   fist_shape_gate: true  # FIST counts only when the thumb lies across or beside the curled fingers (rejects ASL E and O / digit-0 shapes; docs/gestures.md)
   use_depth: true  # use the 3D features (joint angles, distances) when landmarks have z

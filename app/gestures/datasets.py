@@ -181,6 +181,18 @@ class Photo:
     source: str
     cls: str      # the source's own class name
     split: str    # "train" or "heldout"
+    dataset_label: str = ""  # the label the source's class maps to, when the label audit changed it
+
+
+LABEL_AUDIT_FILE = Path(__file__).resolve().parents[1] / "data" / "yolov8_valid_label_audit.json"
+UNCLEAR = "UNCLEAR"
+
+
+def load_label_audit(path: Path = LABEL_AUDIT_FILE) -> dict[str, str]:
+    """file name -> audited label (a vocabulary label, NONE, or UNCLEAR) for the held-out Roboflow
+    photos whose dataset label is clearly wrong (protocol in the file and docs/gestures.md)."""
+    doc = json.loads(path.read_text())
+    return {name: row["audited"] for name, row in doc["photos"].items()}
 
 
 def _digits_split(name: str) -> str:
@@ -189,8 +201,10 @@ def _digits_split(name: str) -> str:
     return "heldout" if zlib.crc32(name.encode()) % 2 == 0 else "train"
 
 
-def list_photos(root: Path) -> list[Photo]:
-    """Every shared photo with its label. Held out from training (the evaluation set):
+def list_photos(root: Path, *, audited: bool = True) -> list[Photo]:
+    """Every shared photo with its label. With `audited` (the default), the held-out Roboflow
+    photos listed in the label audit carry the audited label (`dataset_label` keeps the original)
+    and those audited UNCLEAR are left out. Held out from training (the evaluation set):
     - hand-gesture-yolov8: its own `valid/` split; `train/` may be used for training;
     - sign-language-digits: the half of each class whose file-name CRC32 is even;
     - asl-letters: all of it (the only split present is `valid/`; its letters are mostly the
@@ -205,6 +219,7 @@ def list_photos(root: Path) -> list[Photo]:
                 if f.suffix.lower() in (".jpg", ".jpeg", ".png"):
                     photos.append(Photo(f, DIGITS_MAP[d.name], "sign-language-digits", d.name, _digits_split(f.name)))
     yolo = root / "photos" / "hand-gesture-yolov8"
+    audit = load_label_audit(LABEL_AUDIT_FILE) if audited else {}
     for split in ("train", "valid"):
         img_dir, lab_dir = yolo / split / "images", yolo / split / "labels"
         if not img_dir.is_dir():
@@ -217,7 +232,12 @@ def list_photos(root: Path) -> list[Photo]:
             if len(classes) != 1 or next(iter(classes)) not in YOLO_MAP:
                 continue  # no box, or several gestures in one photo: no single label
             c = next(iter(classes))
-            photos.append(Photo(f, YOLO_MAP[c], "hand-gesture-yolov8", str(c), "heldout" if split == "valid" else "train"))
+            fixed = audit.get(f.name) if split == "valid" else None
+            if fixed == UNCLEAR:
+                continue
+            photos.append(Photo(f, fixed or YOLO_MAP[c], "hand-gesture-yolov8", str(c),
+                                "heldout" if split == "valid" else "train",
+                                YOLO_MAP[c] if fixed and fixed != YOLO_MAP[c] else ""))
     asl = root / "photos" / "asl-letters" / "valid"
     classes_csv = asl / "_classes.csv"
     if classes_csv.is_file():

@@ -192,31 +192,44 @@ def yolo_box_matched(photo: Photo, landmarks: np.ndarray | None) -> bool:
 
 
 BOX_MATCHED = "hand-gesture-yolov8 (box-matched)"
+DATASET_LABELS = " (dataset labels)"  # suffix of the entries scored against the sources' own labels
 
 
 def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = "heldout",
                     cache_dir: Path | None = None, gcfg=None, perception_cfg=None,
                     progress: Callable[[str], None] = lambda s: None) -> dict:
-    """Metrics on the shared photos of `split`, overall ("all") and per photo source."""
+    """Metrics on the shared photos of `split`, overall ("all") and per photo source, with the
+    audited labels (datasets.load_label_audit); "all (dataset labels)" and
+    "hand-gesture-yolov8 (dataset labels)" score the same predictions against the original labels."""
     from app.gestures.evaluation import gesture_metrics
     from app.paths import data_dir
 
     root = root or data_dir()
-    photos = [p for p in list_photos(root) if p.split == split]
-    if not photos:
+    raw = [p for p in list_photos(root, audited=False) if p.split == split]
+    if not raw:
         raise FileNotFoundError(f"no photos found under {root / 'photos'}")
-    res = extract(photos, cache_dir=cache_dir, perception_cfg=perception_cfg, progress=progress)
+    audited = {p.path: p for p in list_photos(root) if p.split == split}
+    res = extract(raw, cache_dir=cache_dir, perception_cfg=perception_cfg, progress=progress)
     preds = classify_landmarks(model_path, [(p.label, lm) for p, lm in res], gcfg)
+
+    def metrics(idx: list[int], labels: list[str]) -> dict:
+        hand = [k for k, i in enumerate(idx) if preds[i] is not None]
+        return gesture_metrics([labels[k] for k in hand], [preds[idx[k]] for k in hand],  # type: ignore[misc]
+                               no_hand=[labels[k] for k, i in enumerate(idx) if preds[i] is None])
+
     out: dict = {}
-    for src in [None] + sorted({p.source for p in photos}):
+    for src in [None] + sorted({p.source for p in raw}):
+        idx = [i for i, (p, _) in enumerate(res) if (src is None or p.source == src) and p.path in audited]
+        out["all" if src is None else src] = metrics(idx, [audited[res[i][0].path].label for i in idx])
+    for src in (None, "hand-gesture-yolov8"):
         idx = [i for i, (p, _) in enumerate(res) if src is None or p.source == src]
-        hand = [i for i in idx if preds[i] is not None]
-        out["all" if src is None else src] = gesture_metrics(
-            [res[i][0].label for i in hand], [preds[i] for i in hand],  # type: ignore[misc]
-            no_hand=[res[i][0].label for i in idx if preds[i] is None])
-    matched = [i for i, (p, lm) in enumerate(res) if yolo_box_matched(p, lm)]
-    if matched:  # a subset with its own rule; the raw per-source number above stays the headline
-        out[BOX_MATCHED] = gesture_metrics([res[i][0].label for i in matched], [preds[i] for i in matched],  # type: ignore[misc]
-                                           no_hand=[])
+        if idx:
+            out[("all" if src is None else src) + DATASET_LABELS] = metrics(idx, [res[i][0].label for i in idx])
+    matched = [i for i, (p, lm) in enumerate(res) if p.path in audited and yolo_box_matched(p, lm)]
+    if matched:  # a subset with its own rule
+        out[BOX_MATCHED] = metrics(matched, [audited[res[i][0].path].label for i in matched])
+    changed = [p for p in audited.values() if p.dataset_label]
+    out["label_audit"] = {"relabelled": len(changed), "left_out_unclear": len(raw) - len(audited),
+                          "file": "app/data/yolov8_valid_label_audit.json"}
     out["split"] = split
     return out

@@ -89,11 +89,11 @@ def fist_shape_ok(landmarks: np.ndarray) -> bool:
 @dataclass(frozen=True)
 class RejectRule:
     vocabulary: tuple[str, ...]
-    min_confidence: float = 0.8   # same defaults as GesturesConfig
-    min_margin: float = 0.5
+    min_confidence: float = 0.5   # same defaults as GesturesConfig
+    min_margin: float = 0.3
     max_tilt_deg: float = 60.0
     thumb_referenced: tuple[str, ...] = ("THUMBS_UP",)
-    orientation_free: tuple[str, ...] = ()
+    orientation_free: tuple[str, ...] = ("THREE", "FOUR", "FIVE")
     max_bone_ratio: float = 1.0
     fist_shape_gate: bool = True
 

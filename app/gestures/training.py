@@ -48,6 +48,10 @@ class TrainOptions:
     alpha: float = 1e-4
     z_dropout: float = 0.3          # share of 3D samples trained as 2D-only
     real_copies: int = 2            # augmented copies of every real sample (anisotropic scale, noise)
+    # ... of every training photo (our own perception's landmarks: the camera's domain). More copies
+    # (4, 8, 16) scored better on the calibration split but within its noise, and 8 traded false
+    # activations for accepted-but-wrong on the held-out photos (docs/gestures.md, "Photo weight").
+    photo_copies: int = 2
     calib_frac: float = 0.15
     use_real: bool = True
     use_photos: bool = True
@@ -56,6 +60,7 @@ class TrainOptions:
     cache_dir: Path | None = None
     perception_models_dir: str = ""  # folder holding mediapipe/*.onnx ("" = the app's default)
     write_card: bool = True
+    evaluate_heldout: bool = True   # False: never look at the held-out photos (training-recipe comparisons)
     # Drop training photos whose label a teacher (trained without photos) confidently contradicts
     # (another gesture, or NONE for `clean_none_sources`): the Roboflow set has mislabelled frames (closed
     # hands, pinches, "call me" shapes labelled "five"). Held-out photos are never cleaned.
@@ -154,7 +159,8 @@ def _featurise(data: LandmarkSet, opts: TrainOptions, rng: np.random.Generator, 
         src = data.source[i]
         copies = [lm]
         if augment and src != "synthetic":
-            copies += [_augment(lm, rng) for _ in range(opts.real_copies)]
+            k = opts.photo_copies if str(src).startswith("photos:") else opts.real_copies
+            copies += [_augment(lm, rng) for _ in range(k)]
         for c in copies:
             use_z = has_depth(c) and rng.random() >= opts.z_dropout
             rows.append(features(c, use_z=use_z))
@@ -309,7 +315,7 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
                                           "per_source": per_source}
     progress(f"calibration top-1 accuracy fp32 {metrics['calibration_fp32']['top1_accuracy']}, "
              f"int8 {metrics['calibration_int8']['top1_accuracy']}")
-    if opts.use_photos:
+    if opts.use_photos and opts.evaluate_heldout:
         try:
             from app.gestures.photos import evaluate_photos
 

@@ -37,6 +37,13 @@ class QuantSettings:
     # precision for nothing: the landmark output's uint8 step would be ~1 px of the 224-px crop,
     # and these layers are a negligible share of the run time.
     exclude_op_types: tuple[str, ...] = ("Gemm", "Sigmoid")
+    # Left in float: the first convolutions in graph order (the stem 3x3 conv on the 224-px input and
+    # the first depthwise conv at 112 px). On onnxruntime's CPU kernels (MLAS) these run faster in
+    # fp32 than in int8 (a 3-channel int8 conv and a wide-image int8 depthwise conv are its slow
+    # cases; measured 3.76 -> 3.51 ms for the full model, 2.61 -> 2.42 ms lite, 1 thread), and they
+    # carry much of the input-side quantization error (int8 full vs MediaPipe on all photos:
+    # 0.86 -> 0.66 px mean). A third float conv is no faster for full and slower for lite.
+    float_leading_convs: int = 2
 
     def as_dict(self) -> dict[str, Any]:
         d = dict(self.__dict__)
@@ -117,6 +124,7 @@ def quantize_with_ranges(fp32_bytes: bytes, calib: Calibration, settings: QuantS
         for name, (lo, hi) in sorted(calib.ranges.items())})
     op_types = sorted(set(QLinearOpsRegistry) | set(QDQRegistry))
     exclude = [n.name for n in model.graph.node if n.op_type in settings.exclude_op_types]
+    exclude += [n.name for n in model.graph.node if n.op_type == "Conv"][:settings.float_leading_convs]
     quantizer = QDQQuantizer(model, settings.per_channel, settings.reduce_range,
                              getattr(QuantType, settings.weight_type), getattr(QuantType, settings.activation_type),
                              tensors, [], exclude, op_types, {})

@@ -138,7 +138,11 @@ def crop_maps(matrix: np.ndarray, out_w: int, out_h: int) -> tuple[np.ndarray, n
     if not ok or not np.isfinite(inv).all():
         inv = m3
     grid = _pixel_grid(out_w, out_h)
-    if inv[2, 0] == 0.0 and inv[2, 1] == 0.0 and inv[2, 2] != 0.0:  # affine (always, for rectangles)
+    # A rectangle maps affinely, but getPerspectiveTransform from float32 corners leaves perspective
+    # terms of ~1e-9: over the whole crop they move no source point by more than ~1e-4 px, so the
+    # affine float32 path is taken (it flips ~0.1 % of samples by 1/32 px, like the float32 rounding
+    # above; the float64 perspective path costs ~0.15 ms more per crop).
+    if inv[2, 2] != 0.0 and (abs(inv[2, 0]) * out_w + abs(inv[2, 1]) * out_h) < 1e-6 * abs(inv[2, 2]):
         maps = cv2.transform(grid, (inv[:2] / inv[2, 2]).astype(np.float32))
     else:
         maps = cv2.perspectiveTransform(grid, inv.astype(np.float64))

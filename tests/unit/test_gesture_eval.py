@@ -100,6 +100,46 @@ def test_shared_photo_labels_follow_the_documented_mapping_and_split():
     assert 0.4 < sum(p.split == "heldout" for p in digits) / len(digits) < 0.6
 
 
+def _yolo_tree(root, files):
+    for split, name, cls in files:
+        (root / "photos" / "hand-gesture-yolov8" / split / "images").mkdir(parents=True, exist_ok=True)
+        (root / "photos" / "hand-gesture-yolov8" / split / "labels").mkdir(parents=True, exist_ok=True)
+        (root / "photos" / "hand-gesture-yolov8" / split / "images" / name).write_bytes(b"jpg")
+        stem = name.rsplit(".", 1)[0]
+        (root / "photos" / "hand-gesture-yolov8" / split / "labels" / f"{stem}.txt").write_text(f"{cls} 0.5 0.5 0.4 0.4\n")
+
+
+def test_label_audit_relabels_and_leaves_out_only_held_out_roboflow_photos(tmp_path, monkeypatch):
+    import json
+
+    from app.gestures import datasets
+
+    audit = tmp_path / "audit.json"
+    audit.write_text(json.dumps({"photos": {"fist.jpg": {"dataset_class": "five", "audited": "FIST"},
+                                            "blur.jpg": {"dataset_class": "five", "audited": "UNCLEAR"},
+                                            "same.jpg": {"dataset_class": "five", "audited": "FIVE"}}}))
+    monkeypatch.setattr(datasets, "LABEL_AUDIT_FILE", audit)
+    _yolo_tree(tmp_path, [("valid", "fist.jpg", 0), ("valid", "blur.jpg", 0), ("valid", "same.jpg", 0),
+                          ("valid", "ok.jpg", 2), ("train", "fist.jpg", 0)])
+    got = {(p.split, p.path.name): (p.label, p.dataset_label) for p in datasets.list_photos(tmp_path)}
+    assert got == {("heldout", "fist.jpg"): ("FIST", "FIVE"), ("heldout", "same.jpg"): ("FIVE", ""),
+                   ("heldout", "ok.jpg"): ("ONE", ""), ("train", "fist.jpg"): ("FIVE", "")}
+    raw = {(p.split, p.path.name): p.label for p in datasets.list_photos(tmp_path, audited=False)}
+    assert raw[("heldout", "fist.jpg")] == "FIVE" and raw[("heldout", "blur.jpg")] == "FIVE" and len(raw) == 5
+
+
+def test_committed_label_audit_names_real_held_out_photos_with_known_labels():
+    from app.gestures.datasets import LABEL_AUDIT_FILE, UNCLEAR, load_label_audit
+    from app.gestures.training import DEFAULT_LABELS
+    from tests.conftest import require_data
+
+    audit = load_label_audit(LABEL_AUDIT_FILE)
+    assert audit and set(audit.values()) <= set(DEFAULT_LABELS) | {UNCLEAR}
+    root = require_data("photos")
+    valid = {p.name for p in (root / "hand-gesture-yolov8" / "valid" / "images").iterdir()}
+    assert set(audit) <= valid
+
+
 def test_yolo_box_matched_rule_checks_the_found_hand_against_the_source_box(tmp_path):
     import cv2
     import numpy as np

@@ -97,6 +97,22 @@ def test_by_default_a_sideways_fist_does_not_count():
     assert rule.decide(probs(FIST=0.95), LABELS, pose_landmarks("FIST", yaw_deg=95))[0::3] == ("NONE", "orientation")
 
 
+def test_by_default_only_the_speed_level_numbers_count_sideways():
+    """THREE, FOUR, FIVE only complete ROCK→N speed sequences: they count at any tilt. ONE and TWO
+    complete take-off and landing (a sideways index is someone pointing): they keep the gate."""
+    from app.config.sections.gestures import GesturesConfig
+
+    labels = ("ONE", "TWO", "THREE", "FOUR", "FIVE", "NONE")
+    rule = RejectRule.from_config(GesturesConfig())
+    for name in ("THREE", "FOUR", "FIVE"):
+        p = np.array([0.95 if lab == name else 0.01 for lab in labels])
+        assert rule.decide(p, labels, pose_landmarks(name, yaw_deg=95))[0] == name
+    for name in ("ONE", "TWO"):
+        p = np.array([0.95 if lab == name else 0.01 for lab in labels])
+        assert rule.decide(p, labels, pose_landmarks(name))[0] == name
+        assert rule.decide(p, labels, pose_landmarks(name, yaw_deg=95))[0::3] == ("NONE", "orientation")
+
+
 def _fist_with_thumb_tip(where: str) -> np.ndarray:
     """The canonical fist with its thumb tip moved: 'e' = tucked in at the knuckle line on the ring
     side, far from the index (ASL E), 'o' = held out beyond the index side (O / digit 0)."""

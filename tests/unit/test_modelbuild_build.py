@@ -126,6 +126,26 @@ def test_built_models_have_the_documented_interface(built_root):
 
 
 @pytest.mark.slow
+def test_int8_landmark_models_keep_the_leading_convs_float_and_quantize_the_rest(built_root):
+    import onnx
+
+    from app.modelbuild.quantize import DEFAULT_SETTINGS
+
+    root, _ = built_root
+    for spec in ARTIFACTS:
+        if not spec.file.endswith("_int8.onnx"):
+            continue
+        g = onnx.load(str(root / "mediapipe" / spec.file)).graph
+        made_by = {o: n for n in g.node for o in n.output}
+        convs = [n for n in g.node if n.op_type == "Conv"]
+        # a quantized conv reads its weights through a DequantizeLinear; a float one reads the initializer
+        quantized = [n.input[1] in made_by and made_by[n.input[1]].op_type == "DequantizeLinear" for n in convs]
+        k = DEFAULT_SETTINGS.float_leading_convs
+        assert k >= 1 and quantized[:k] == [False] * k, spec.file
+        assert all(quantized[k:]), spec.file
+
+
+@pytest.mark.slow
 def test_rebuild_after_tampering_restores_the_artifact(built_root):
     root, _ = built_root
     target = root / "mediapipe" / "hand_landmark_lite.onnx"

@@ -18,6 +18,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--split", choices=("heldout", "train", "all"), default="heldout",
                         help="with --shared-photos: which split (default: the held-out one, never trained on)")
     parser.add_argument("--by-source", action="store_true", help="with --shared-photos: add per-source metrics")
+    parser.add_argument("--dataset-labels", action="store_true",
+                        help="with --shared-photos: score against the sources' own labels, without the label audit "
+                             "of the held-out Roboflow photos (app/data/yolov8_valid_label_audit.json)")
     parser.add_argument("--model", type=Path, default=None, help="classifier ONNX (default: gestures.model of the config)")
     parser.add_argument("--config", help="config YAML (thresholds, vocabulary, perception settings)")
     parser.add_argument("--cache", type=Path, default=None,
@@ -67,7 +70,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"[{time.perf_counter() - t0:7.1f} s] {msg}", file=sys.stderr, flush=True)
 
     if args.shared_photos:
-        photos = [p for p in list_photos(data_dir()) if args.split == "all" or p.split == args.split]
+        photos = [p for p in list_photos(data_dir(), audited=not args.dataset_labels)
+                  if args.split == "all" or p.split == args.split]
         if not photos:
             raise HandPilotError(f"no shared photos under {data_dir() / 'photos'} (set HANDPILOT_DATA)")
     else:
@@ -87,13 +91,15 @@ def main(args: argparse.Namespace) -> int:
                                no_hand=[res[i][0].label for i in idx if preds[i] is None])
 
     out = metrics_for(range(len(res)))
+    if args.shared_photos:
+        out["label_audit"] = "off (dataset labels)" if args.dataset_labels else "applied (app/data/yolov8_valid_label_audit.json)"
     if args.by_source:
         out["sources"] = {src: metrics_for([i for i, (p, _) in enumerate(res) if p.source == src])
                           for src in sorted({p.source for p in photos})}
         from app.gestures.photos import BOX_MATCHED, yolo_box_matched
 
         matched = [i for i, (p, lm) in enumerate(res) if yolo_box_matched(p, lm)]
-        if matched:  # rule in docs/gestures.md; the raw Roboflow number is the one above
+        if matched:  # rule in docs/gestures.md
             out["sources"][BOX_MATCHED] = metrics_for(matched)
     if args.plot:
         plot_confusion(out["confusion"], args.plot, f"gestures on {args.dir or 'shared photos ' + args.split}")

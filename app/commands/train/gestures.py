@@ -20,6 +20,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--synth-per-class", type=int, default=2500, help="synthetic samples per class")
     parser.add_argument("--epochs", type=int, default=60)
     parser.add_argument("--hidden", default="128,64", help="hidden layer sizes, comma separated")
+    parser.add_argument("--photo-copies", type=int, default=None,
+                        help="augmented copies of every training photo (default: TrainOptions.photo_copies)")
     parser.add_argument("--no-real", action="store_true", help="do not use the real landmark datasets")
     parser.add_argument("--no-photos", action="store_true",
                         help="do not run perception on the shared photos (training split and held-out evaluation)")
@@ -56,7 +58,8 @@ def main(args: argparse.Namespace) -> int:
     opts = TrainOptions(out_dir=out, data_root=args.data, seed=args.seed, synth_per_class=args.synth_per_class,
                         hidden=hidden, max_iter=args.epochs, use_real=not args.no_real, use_photos=not args.no_photos,
                         add_dirs=tuple(args.add), labels=tuple(labels), cache_dir=args.cache,
-                        perception_models_dir=args.perception_models)
+                        perception_models_dir=args.perception_models,
+                        **({} if args.photo_copies is None else {"photo_copies": args.photo_copies}))
     try:
         res = train(opts, progress)
     except ValueError as exc:

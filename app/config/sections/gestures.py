@@ -15,8 +15,9 @@ DEFAULT_VOCABULARY = ("ONE", "TWO", "THREE", "FOUR", "FIVE", "OK", "ROCK", "THUM
 
 @dataclass(frozen=True)
 class GesturesConfig:
-    min_confidence: float = setting(0.8, min=0.0, max=1.0, doc="reject (NONE) below this top probability")
-    min_margin: float = setting(0.5, min=0.0, max=1.0, doc="reject when top-1 minus top-2 probability is smaller")
+    # Both picked by the rule in docs/gestures.md ("Thresholds") on the calibration split of the shipped model.
+    min_confidence: float = setting(0.5, min=0.0, max=1.0, doc="reject (NONE) below this top probability")
+    min_margin: float = setting(0.3, min=0.0, max=1.0, doc="reject when top-1 minus top-2 probability is smaller")
     hold_s: float = setting(0.3, unit="s", min=0.0, max=5.0, doc="a gesture must be held this long to fire")
     dropout_s: float = setting(0.1, unit="s", min=0.0, max=1.0,
                                doc="hysteresis: a held gesture survives other labels / no hand for up to this long; "
@@ -30,9 +31,10 @@ class GesturesConfig:
                                       "is within this angle of upright in the image")
     thumb_referenced: tuple[str, ...] = setting(("THUMBS_UP",),
                                                 doc="gestures whose gate measures the thumb (2 → 4) instead of the hand axis")
-    orientation_free: tuple[str, ...] = setting((), doc="gestures that count at any in-plane orientation (none by "
-                                                        "default: a sideways or upside-down fist is more often a "
-                                                        "passing hand or ASL J than a command)")
+    orientation_free: tuple[str, ...] = setting(("THREE", "FOUR", "FIVE"),
+                                                doc="gestures that count at any in-plane orientation (THREE, FOUR, FIVE "
+                                                    "only complete ROCK→N speed sequences; ONE, TWO, OK and FIST keep "
+                                                    "the gate: a sideways index is pointing, a sideways fist ASL J)")
     max_bone_ratio: float = setting(1.0, min=0.5, max=10.0,
                                     doc="plausibility gate: NONE when a finger bone looks longer in the image than "
                                         "this times the palm size (garbage landmarks; real hands stay below 0.8)")

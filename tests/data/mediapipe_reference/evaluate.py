@@ -28,10 +28,10 @@ from app.paths import data_dir  # noqa: E402
 from app.perception.pipeline import OnnxPerception  # noqa: E402
 
 
-def evaluate(model: str, precision: str) -> dict:
+def evaluate(model: str, precision: str, models_dir: str = "") -> dict:
     ref = json.loads((HERE / f"reference_{model}.json").read_text())["images"]
     p = OnnxPerception(dataclasses.replace(PerceptionConfig(), model=model, precision=precision,
-                                           static_image_mode=True))
+                                           static_image_mode=True, models_dir=models_dir))
     data = data_dir()
     sets: dict[str, dict] = {}
     for i, (rel, r) in enumerate(sorted(ref.items())):
@@ -57,6 +57,8 @@ def evaluate(model: str, precision: str) -> dict:
                 s["handed_same"] += best[1].handedness == {"Left": "Right", "Right": "Left"}[rh["handedness"]]
         if i % 250 == 0:
             print(f"{model} {precision}: {i}/{len(ref)}", file=sys.stderr)
+    sets["all"] = {k: (sum((x[k] for x in sets.values()), []) if k == "errors" else sum(x[k] for x in sets.values()))
+                   for k in ("images", "mediapipe_found", "ours_found", "errors", "handed_same", "mp_hands")}
     out = {}
     for name, s in sorted(sets.items()):
         e = np.asarray(s["errors"])
@@ -76,11 +78,12 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--models", default="lite,full")
     ap.add_argument("--precisions", default="fp32,int8")
+    ap.add_argument("--models-dir", default="", help="folder holding mediapipe/*.onnx (default: the app's models)")
     args = ap.parse_args()
     res = {}
     for m in args.models.split(","):
         for pr in args.precisions.split(","):
-            res[f"{m}_{pr}"] = evaluate(m, pr)
+            res[f"{m}_{pr}"] = evaluate(m, pr, args.models_dir)
     print(json.dumps(res, indent=1))
     return 0
 
