@@ -184,7 +184,11 @@ class Photo:
     dataset_label: str = ""  # the label the source's class maps to, when the label audit changed it
 
 
-LABEL_AUDIT_FILE = Path(__file__).resolve().parents[1] / "data" / "yolov8_valid_label_audit.json"
+# Label audits of the Roboflow photos, per split (docs/gestures.md, "Label audit"); a split without
+# a file keeps the dataset labels.
+LABEL_AUDIT_FILES = {split: Path(__file__).resolve().parents[1] / "data" / f"yolov8_{split}_label_audit.json"
+                     for split in ("valid", "train")}
+LABEL_AUDIT_FILE = LABEL_AUDIT_FILES["valid"]
 UNCLEAR = "UNCLEAR"
 
 
@@ -201,10 +205,12 @@ def _digits_split(name: str) -> str:
     return "heldout" if zlib.crc32(name.encode()) % 2 == 0 else "train"
 
 
-def list_photos(root: Path, *, audited: bool = True) -> list[Photo]:
-    """Every shared photo with its label. With `audited` (the default), the held-out Roboflow
-    photos listed in the label audit carry the audited label (`dataset_label` keeps the original)
-    and those audited UNCLEAR are left out. Held out from training (the evaluation set):
+def list_photos(root: Path, *, audited_splits: tuple[str, ...] = ("valid",)) -> list[Photo]:
+    """Every shared photo with its label. In the Roboflow splits named in `audited_splits` (default:
+    the held-out `valid/`), the photos listed in that split's label audit carry the audited label
+    (`dataset_label` keeps the original) and those audited UNCLEAR are left out; `()` gives the
+    datasets' own labels everywhere. The `train/` audit is applied only on request (training option
+    `use_train_label_audit`; docs/gestures.md). Held out from training (the evaluation set):
     - hand-gesture-yolov8: its own `valid/` split; `train/` may be used for training;
     - sign-language-digits: the half of each class whose file-name CRC32 is even;
     - asl-letters: all of it (the only split present is `valid/`; its letters are mostly the
@@ -219,8 +225,9 @@ def list_photos(root: Path, *, audited: bool = True) -> list[Photo]:
                 if f.suffix.lower() in (".jpg", ".jpeg", ".png"):
                     photos.append(Photo(f, DIGITS_MAP[d.name], "sign-language-digits", d.name, _digits_split(f.name)))
     yolo = root / "photos" / "hand-gesture-yolov8"
-    audit = load_label_audit(LABEL_AUDIT_FILE) if audited else {}
     for split in ("train", "valid"):
+        audit = (load_label_audit(LABEL_AUDIT_FILES[split])
+                 if split in audited_splits and LABEL_AUDIT_FILES[split].is_file() else {})
         img_dir, lab_dir = yolo / split / "images", yolo / split / "labels"
         if not img_dir.is_dir():
             continue
@@ -232,7 +239,7 @@ def list_photos(root: Path, *, audited: bool = True) -> list[Photo]:
             if len(classes) != 1 or next(iter(classes)) not in YOLO_MAP:
                 continue  # no box, or several gestures in one photo: no single label
             c = next(iter(classes))
-            fixed = audit.get(f.name) if split == "valid" else None
+            fixed = audit.get(f.name)
             if fixed == UNCLEAR:
                 continue
             photos.append(Photo(f, fixed or YOLO_MAP[c], "hand-gesture-yolov8", str(c),

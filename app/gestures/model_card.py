@@ -75,7 +75,7 @@ def write_model_card(path: Path, metrics: dict, opts) -> None:
         dec = metrics.get("decision", {})
         held_text = targets + ("Full camera decision (our perception stage → features → classifier → reject: "
                      f"min_confidence {dec.get('min_confidence')}, min_margin {dec.get('min_margin')}, orientation "
-                     f"gate {dec.get('max_tilt_deg')}°, FIST shape gate {'on' if dec.get('fist_shape_gate') else 'off'}), "
+                     f"gate {dec.get('max_tilt_deg')}° (orientation-free: {', '.join(dec.get('orientation_free') or []) or 'none'}), FIST shape gate {'on' if dec.get('fist_shape_gate') else 'off'}), "
                      "fp32 model. Rows without a suffix use the audited labels; \"(dataset labels)\" rows score the "
                      "same predictions against the sources' own labels. The \"box-matched\" row is the Roboflow subset "
                      "defined in docs/gestures.md (the hand found is the labelled box; a rule fixed before it was computed):"

@@ -123,9 +123,10 @@ def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perceptio
 
 
 def photo_landmarks(root: Path, *, split: str, cache_dir: Path | None = None, perception_cfg=None,
-                    progress: Callable[[str], None] = lambda s: None) -> tuple[LandmarkSet, dict]:
+                    progress: Callable[[str], None] = lambda s: None,
+                    audited_splits: tuple[str, ...] = ("valid",)) -> tuple[LandmarkSet, dict]:
     """Training samples from the photos of one split (hands only) and a provenance summary."""
-    photos = [p for p in list_photos(root) if p.split == split]
+    photos = [p for p in list_photos(root, audited_splits=audited_splits) if p.split == split]
     res = extract(photos, cache_dir=cache_dir, perception_cfg=perception_cfg, progress=progress)
     lms = [lm for _, lm in res if lm is not None]
     kept = [ph for ph, lm in res if lm is not None]
@@ -205,7 +206,7 @@ def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = 
     from app.paths import data_dir
 
     root = root or data_dir()
-    raw = [p for p in list_photos(root, audited=False) if p.split == split]
+    raw = [p for p in list_photos(root, audited_splits=()) if p.split == split]
     if not raw:
         raise FileNotFoundError(f"no photos found under {root / 'photos'}")
     audited = {p.path: p for p in list_photos(root) if p.split == split}

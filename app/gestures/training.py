@@ -70,6 +70,10 @@ class TrainOptions:
     # Roboflow set: its mislabels are non-gestures labelled as gestures. The digits set is a
     # curated studio set whose hard views (edge-on "one") are exactly what the model must learn.
     clean_none_sources: tuple[str, ...] = ("hand-gesture-yolov8",)
+    # Train on the audited labels of the Roboflow train/ photos (app/data/yolov8_train_label_audit.json)
+    # instead of their dataset labels. Off: with it (and NONE-cleaning off, the calibration rule's
+    # pick) the held-out accuracy fell 92.2 -> 91.7 % and false activation rose 4.0 -> 4.7 %.
+    use_train_label_audit: bool = False
     extra: dict = field(default_factory=dict)
 
 
@@ -130,7 +134,8 @@ def gather(opts: TrainOptions, progress: Callable[[str], None]) -> tuple[Landmar
             from app.gestures.photos import photo_landmarks
 
             s, info = photo_landmarks(root, split="train", cache_dir=opts.cache_dir,
-                                      perception_cfg=_perception_cfg(opts), progress=progress)
+                                      perception_cfg=_perception_cfg(opts), progress=progress,
+                                      audited_splits=("valid", "train") if opts.use_train_label_audit else ("valid",))
             if len(s):
                 parts.append(s)
             provenance["photos-train"] = info
@@ -296,7 +301,8 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
                      # The full camera decision the held-out photos are scored with (config defaults).
                      "decision": {"min_confidence": gcfg.min_confidence, "min_margin": gcfg.min_margin,
                                   "max_tilt_deg": gcfg.max_tilt_deg, "fist_shape_gate": gcfg.fist_shape_gate,
-                                  "max_bone_ratio": gcfg.max_bone_ratio}}
+                                  "max_bone_ratio": gcfg.max_bone_ratio,
+                                  "orientation_free": list(gcfg.orientation_free)}}
     from app.gestures.evaluation import gesture_metrics
 
     for name, path in (("fp32", model_path), ("int8", int8_path)):

@@ -109,7 +109,7 @@ def _yolo_tree(root, files):
         (root / "photos" / "hand-gesture-yolov8" / split / "labels" / f"{stem}.txt").write_text(f"{cls} 0.5 0.5 0.4 0.4\n")
 
 
-def test_label_audit_relabels_and_leaves_out_only_held_out_roboflow_photos(tmp_path, monkeypatch):
+def test_label_audit_relabels_and_leaves_out_the_audited_split_only(tmp_path, monkeypatch):
     import json
 
     from app.gestures import datasets
@@ -118,26 +118,31 @@ def test_label_audit_relabels_and_leaves_out_only_held_out_roboflow_photos(tmp_p
     audit.write_text(json.dumps({"photos": {"fist.jpg": {"dataset_class": "five", "audited": "FIST"},
                                             "blur.jpg": {"dataset_class": "five", "audited": "UNCLEAR"},
                                             "same.jpg": {"dataset_class": "five", "audited": "FIVE"}}}))
-    monkeypatch.setattr(datasets, "LABEL_AUDIT_FILE", audit)
+    train_audit = tmp_path / "train_audit.json"
+    train_audit.write_text(json.dumps({"photos": {"fist.jpg": {"dataset_class": "five", "audited": "NONE"}}}))
+    monkeypatch.setattr(datasets, "LABEL_AUDIT_FILES", {"valid": audit, "train": train_audit})
     _yolo_tree(tmp_path, [("valid", "fist.jpg", 0), ("valid", "blur.jpg", 0), ("valid", "same.jpg", 0),
                           ("valid", "ok.jpg", 2), ("train", "fist.jpg", 0)])
     got = {(p.split, p.path.name): (p.label, p.dataset_label) for p in datasets.list_photos(tmp_path)}
     assert got == {("heldout", "fist.jpg"): ("FIST", "FIVE"), ("heldout", "same.jpg"): ("FIVE", ""),
                    ("heldout", "ok.jpg"): ("ONE", ""), ("train", "fist.jpg"): ("FIVE", "")}
-    raw = {(p.split, p.path.name): p.label for p in datasets.list_photos(tmp_path, audited=False)}
+    raw = {(p.split, p.path.name): p.label for p in datasets.list_photos(tmp_path, audited_splits=())}
     assert raw[("heldout", "fist.jpg")] == "FIVE" and raw[("heldout", "blur.jpg")] == "FIVE" and len(raw) == 5
+    both = {(p.split, p.path.name): p.label for p in datasets.list_photos(tmp_path, audited_splits=("valid", "train"))}
+    assert both[("train", "fist.jpg")] == "NONE" and both[("heldout", "fist.jpg")] == "FIST"
 
 
-def test_committed_label_audit_names_real_held_out_photos_with_known_labels():
-    from app.gestures.datasets import LABEL_AUDIT_FILE, UNCLEAR, load_label_audit
+def test_committed_label_audits_name_real_photos_of_their_split_with_known_labels():
+    from app.gestures.datasets import LABEL_AUDIT_FILES, UNCLEAR, load_label_audit
     from app.gestures.training import DEFAULT_LABELS
     from tests.conftest import require_data
 
-    audit = load_label_audit(LABEL_AUDIT_FILE)
-    assert audit and set(audit.values()) <= set(DEFAULT_LABELS) | {UNCLEAR}
     root = require_data("photos")
-    valid = {p.name for p in (root / "hand-gesture-yolov8" / "valid" / "images").iterdir()}
-    assert set(audit) <= valid
+    for split, path in LABEL_AUDIT_FILES.items():
+        audit = load_label_audit(path)
+        assert audit and set(audit.values()) <= set(DEFAULT_LABELS) | {UNCLEAR}
+        names = {p.name for p in (root / "hand-gesture-yolov8" / split / "images").iterdir()}
+        assert set(audit) <= names, split
 
 
 def test_yolo_box_matched_rule_checks_the_found_hand_against_the_source_box(tmp_path):

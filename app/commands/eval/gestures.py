@@ -70,7 +70,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"[{time.perf_counter() - t0:7.1f} s] {msg}", file=sys.stderr, flush=True)
 
     if args.shared_photos:
-        photos = [p for p in list_photos(data_dir(), audited=not args.dataset_labels)
+        photos = [p for p in list_photos(data_dir(), audited_splits=() if args.dataset_labels else ("valid",))
                   if args.split == "all" or p.split == args.split]
         if not photos:
             raise HandPilotError(f"no shared photos under {data_dir() / 'photos'} (set HANDPILOT_DATA)")
