@@ -199,17 +199,17 @@ DATASET_LABELS = " (dataset labels)"  # suffix of the entries scored against the
 def evaluate_photos(model_path: Path, *, root: Path | None = None, split: str = "heldout",
                     cache_dir: Path | None = None, gcfg=None, perception_cfg=None,
                     progress: Callable[[str], None] = lambda s: None) -> dict:
-    """Metrics on the shared photos of `split`, overall ("all") and per photo source, with the
+    """Metrics on the shared photos of `split` ("heldout", "train" or "all"), overall ("all") and per photo source, with the
     audited labels (datasets.load_label_audit); "all (dataset labels)" and
     "hand-gesture-yolov8 (dataset labels)" score the same predictions against the original labels."""
     from app.gestures.evaluation import gesture_metrics
     from app.paths import data_dir
 
     root = root or data_dir()
-    raw = [p for p in list_photos(root, audited_splits=()) if p.split == split]
+    raw = [p for p in list_photos(root, audited_splits=()) if split in ("all", p.split)]
     if not raw:
         raise FileNotFoundError(f"no photos found under {root / 'photos'}")
-    audited = {p.path: p for p in list_photos(root) if p.split == split}
+    audited = {p.path: p for p in list_photos(root) if split in ("all", p.split)}
     res = extract(raw, cache_dir=cache_dir, perception_cfg=perception_cfg, progress=progress)
     preds = classify_landmarks(model_path, [(p.label, lm) for p, lm in res], gcfg)
 

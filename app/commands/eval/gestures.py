@@ -47,6 +47,27 @@ def _label_dir_photos(root: Path):
     return photos
 
 
+def _shared_photos(args: argparse.Namespace, model: Path, gcfg, pcfg, progress) -> dict:
+    """The shared photos through the same evaluation the training command writes into metrics.json."""
+    from app.errors import HandPilotError
+    from app.gestures.photos import DATASET_LABELS, evaluate_photos
+
+    progress(f"shared photos, split {args.split}; running perception (cached in {args.cache or 'models/.cache/gestures'})")
+    try:
+        res = evaluate_photos(model, split=args.split, cache_dir=args.cache, gcfg=gcfg, perception_cfg=pcfg,
+                              progress=progress)
+    except FileNotFoundError as exc:
+        raise HandPilotError(f"{exc} (set HANDPILOT_DATA)") from exc
+    headline = "all" + DATASET_LABELS if args.dataset_labels else "all"
+    out = dict(res[headline])
+    out["label_audit"] = ("off (dataset labels)" if args.dataset_labels
+                          else f"applied ({res['label_audit']['file']}: {res['label_audit']['relabelled']} relabelled, "
+                               f"{res['label_audit']['left_out_unclear']} left out)")
+    if args.by_source:
+        out["sources"] = {k: v for k, v in res.items() if isinstance(v, dict) and "n" in v and not k.startswith("all")}
+    return out
+
+
 def main(args: argparse.Namespace) -> int:
     import json
     import sys
@@ -55,10 +76,8 @@ def main(args: argparse.Namespace) -> int:
     from app.config import load_config
     from app.errors import HandPilotError
     from app.gestures.classifier import resolve_model_path
-    from app.gestures.datasets import list_photos
     from app.gestures.evaluation import gesture_metrics, plot_confusion
     from app.gestures.photos import classify_landmarks, extract
-    from app.paths import data_dir
 
     if (args.dir is None) == (not args.shared_photos):
         raise HandPilotError("give either DIR or --shared-photos")
@@ -69,38 +88,23 @@ def main(args: argparse.Namespace) -> int:
     def progress(msg: str) -> None:
         print(f"[{time.perf_counter() - t0:7.1f} s] {msg}", file=sys.stderr, flush=True)
 
-    if args.shared_photos:
-        photos = [p for p in list_photos(data_dir(), audited_splits=() if args.dataset_labels else ("valid",))
-                  if args.split == "all" or p.split == args.split]
-        if not photos:
-            raise HandPilotError(f"no shared photos under {data_dir() / 'photos'} (set HANDPILOT_DATA)")
-    else:
-        photos = _label_dir_photos(args.dir)
-    progress(f"{len(photos)} images; running perception (cached in {args.cache or 'models/.cache/gestures'})")
     import dataclasses
 
     pcfg = cfg.perception
     if args.perception_models:
         pcfg = dataclasses.replace(pcfg, models_dir=args.perception_models)
-    res = extract(photos, cache_dir=args.cache, perception_cfg=pcfg, progress=progress)
-    preds = classify_landmarks(model, [(p.label, lm) for p, lm in res], cfg.gestures)
-
-    def metrics_for(idx):
-        hand = [i for i in idx if preds[i] is not None]
-        return gesture_metrics([res[i][0].label for i in hand], [preds[i] for i in hand],
-                               no_hand=[res[i][0].label for i in idx if preds[i] is None])
-
-    out = metrics_for(range(len(res)))
     if args.shared_photos:
-        out["label_audit"] = "off (dataset labels)" if args.dataset_labels else "applied (app/data/yolov8_valid_label_audit.json)"
-    if args.by_source:
-        out["sources"] = {src: metrics_for([i for i, (p, _) in enumerate(res) if p.source == src])
-                          for src in sorted({p.source for p in photos})}
-        from app.gestures.photos import BOX_MATCHED, yolo_box_matched
-
-        matched = [i for i, (p, lm) in enumerate(res) if yolo_box_matched(p, lm)]
-        if matched:  # rule in docs/gestures.md
-            out["sources"][BOX_MATCHED] = metrics_for(matched)
+        out = _shared_photos(args, model, cfg.gestures, pcfg, progress)
+    else:
+        photos = _label_dir_photos(args.dir)
+        progress(f"{len(photos)} images; running perception (cached in {args.cache or 'models/.cache/gestures'})")
+        res = extract(photos, cache_dir=args.cache, perception_cfg=pcfg, progress=progress)
+        preds = classify_landmarks(model, [(p.label, lm) for p, lm in res], cfg.gestures)
+        hand = [i for i in range(len(res)) if preds[i] is not None]
+        out = gesture_metrics([res[i][0].label for i in hand], [preds[i] for i in hand],
+                              no_hand=[res[i][0].label for i in range(len(res)) if preds[i] is None])
+        if args.by_source:
+            out["sources"] = {args.dir.name: dict(out)}
     if args.plot:
         plot_confusion(out["confusion"], args.plot, f"gestures on {args.dir or 'shared photos ' + args.split}")
         progress(f"wrote {args.plot}")
