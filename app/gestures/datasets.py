@@ -188,15 +188,19 @@ class Photo:
 # a file keeps the dataset labels.
 LABEL_AUDIT_FILES = {split: Path(__file__).resolve().parents[1] / "data" / f"yolov8_{split}_label_audit.json"
                      for split in ("valid", "train")}
-LABEL_AUDIT_FILE = LABEL_AUDIT_FILES["valid"]
 UNCLEAR = "UNCLEAR"
 
 
-def load_label_audit(path: Path = LABEL_AUDIT_FILE) -> dict[str, str]:
-    """file name -> audited label (a vocabulary label, NONE, or UNCLEAR) for the held-out Roboflow
-    photos whose dataset label is clearly wrong (protocol in the file and docs/gestures.md)."""
-    doc = json.loads(path.read_text())
-    return {name: row["audited"] for name, row in doc["photos"].items()}
+def load_label_audit(path: Path) -> dict[str, str]:
+    """file name -> audited label (a vocabulary label, NONE, or UNCLEAR) for the Roboflow photos
+    whose dataset label is clearly wrong (format and protocol in docs/gestures.md, "Label audit")."""
+    try:
+        doc = json.loads(path.read_text())
+        audit = {str(name): str(row["audited"]) for name, row in doc["photos"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise HandPilotError(f"label audit {path} is unreadable ({type(exc).__name__}: {exc}); expected "
+                             '{"photos": {"<file name>": {"dataset_class": ..., "audited": "<LABEL>|NONE|UNCLEAR"}}}') from exc
+    return audit
 
 
 def _digits_split(name: str) -> str:

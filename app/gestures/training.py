@@ -231,6 +231,9 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
     from app.gestures import onnx_export
     from app.gestures.reject import RejectRule
 
+    for name in ("real_copies", "photo_copies"):
+        if not 0 <= getattr(opts, name) <= 100:
+            raise ValueError(f"{name} must be 0..100 augmented copies, got {getattr(opts, name)}")
     opts.out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(opts.seed)
     data, provenance = gather(opts, progress)

@@ -42,7 +42,7 @@ class QuantSettings:
     # fp32 than in int8 (a 3-channel int8 conv and a wide-image int8 depthwise conv are its slow
     # cases; measured 3.76 -> 3.51 ms for the full model, 2.61 -> 2.42 ms lite, 1 thread), and they
     # carry much of the input-side quantization error (int8 full vs MediaPipe on all photos:
-    # 0.86 -> 0.66 px mean). A third float conv is no faster for full and slower for lite.
+    # 0.86 -> 0.65 px mean). A third float conv is no faster for full and slower for lite.
     float_leading_convs: int = 2
 
     def as_dict(self) -> dict[str, Any]:

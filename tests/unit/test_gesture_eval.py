@@ -132,6 +132,19 @@ def test_label_audit_relabels_and_leaves_out_the_audited_split_only(tmp_path, mo
     assert both[("train", "fist.jpg")] == "NONE" and both[("heldout", "fist.jpg")] == "FIST"
 
 
+def test_a_corrupt_label_audit_is_a_clear_error(tmp_path):
+    from app.errors import HandPilotError
+    from app.gestures.datasets import load_label_audit
+
+    for text in ("{not json", '{"photos": {"a.jpg": {"dataset_class": "five"}}}', '["photos"]'):
+        bad = tmp_path / "audit.json"
+        bad.write_text(text)
+        with pytest.raises(HandPilotError, match="label audit"):
+            load_label_audit(bad)
+    with pytest.raises(HandPilotError, match="unreadable"):
+        load_label_audit(tmp_path / "missing.json")
+
+
 def test_committed_label_audits_name_real_photos_of_their_split_with_known_labels():
     from app.gestures.datasets import LABEL_AUDIT_FILES, UNCLEAR, load_label_audit
     from app.gestures.training import DEFAULT_LABELS

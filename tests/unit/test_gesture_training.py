@@ -103,3 +103,14 @@ def test_threshold_sweep_scores_every_grid_point_and_picks_the_lowest_cost():
     assert picked["cost"] == best
     # 0.9 rejects the false ONE (p 0.85): FA 0, accuracy 1/4 → cost 0.75; 0.95 rejects all ONEs (cost 1)
     assert op["picked"]["min_confidence"] == 0.9
+
+
+def test_negative_augmentation_copies_are_refused_before_any_work(tmp_path):
+    import pytest
+
+    from app.gestures.training import TrainOptions, train
+
+    for field in ("real_copies", "photo_copies"):
+        with pytest.raises(ValueError, match=field):
+            train(TrainOptions(out_dir=tmp_path / "out", **{field: -1}))
+    assert not (tmp_path / "out").exists()
