@@ -1,9 +1,9 @@
 """Landmarks of labelled photos through our own perception stage, cached; photo evaluation.
 
 The perception stage (app.perception.pipeline) runs in static-image mode, one hand per photo.
-Results are cached in models/.cache/gestures/ (gitignored) keyed by the photo's path, size and
-modification time and by the perception model settings, so re-training and re-evaluating do not
-re-run the detector.
+Results are cached in models/.cache/gestures/ (gitignored) keyed by the photo's content and by
+the perception model files' content and settings, so re-training and re-evaluating do not re-run
+the detector.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from app.digest import sha256_file
 from app.gestures.datasets import LandmarkSet, Photo, list_photos
 
 NONE = "NONE"
@@ -37,18 +38,21 @@ def _perception_config(base=None):
 
 
 def _models_identity(pcfg) -> str:
-    """Which perception model files produce the landmarks (a rebuilt model invalidates the cache)."""
+    """Which perception model files produce the landmarks: their content, so a rebuilt model with
+    other weights invalidates the cache while a byte-identical rebuild (`models build` is
+    deterministic) does not."""
     try:
         from app.perception.pipeline import model_paths
 
-        return "|".join(f"{p.name}:{p.stat().st_size}:{int(p.stat().st_mtime)}" for p in model_paths(pcfg))
+        return "|".join(f"{p.name}:{sha256_file(p)}" for p in model_paths(pcfg))
     except Exception:  # missing models: extraction will fail later with the clear ModelError
         return "missing"
 
 
 def _key(path: Path, pcfg, models_id: str) -> str:
-    st = path.stat()
-    text = (f"{path.resolve()}|{st.st_size}|{int(st.st_mtime)}|{pcfg.model}|{pcfg.precision}|"
+    # The photo's bytes, not its path or mtime: a fresh checkout of the data (new mtimes) or the
+    # data in another folder (HANDPILOT_DATA) reuses the landmarks; a changed photo does not.
+    text = (f"{sha256_file(path)}|{pcfg.model}|{pcfg.precision}|"
             f"{pcfg.palm_min_score}|{pcfg.presence_threshold}|{models_id}")
     return hashlib.sha1(text.encode()).hexdigest()
 

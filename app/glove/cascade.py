@@ -7,13 +7,13 @@ with, sha256 of each file). A missing, corrupt or mismatched file raises ModelEr
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from app.digest import sha256_file
 from app.errors import ModelError
 from app.glove.features import FEATURE_VERSION, feature_length
 
@@ -26,14 +26,6 @@ class CascadeResult:
     p_gesture: float
     label: str          # recognised gesture ("" when rejected by detection)
     confidence: float   # recognition probability of `label`
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 16), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _session(path: Path):

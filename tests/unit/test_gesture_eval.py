@@ -59,7 +59,7 @@ def test_eval_command_on_label_folders_of_real_photos(tmp_path, capsys):
     assert set(out["per_class"]) <= {"FIVE", "NONE"}
 
 
-def test_landmark_cache_round_trips_and_keys_on_the_photo_and_the_models(tmp_path):
+def test_landmark_cache_round_trips_and_keys_on_photo_and_model_content(tmp_path):
     import numpy as np
 
     from app.config import AppConfig
@@ -79,6 +79,14 @@ def test_landmark_cache_round_trips_and_keys_on_the_photo_and_the_models(tmp_pat
     k = _key(photo, pcfg, "m1")
     photo.write_bytes(b"xy")
     assert _key(photo, pcfg, "m1") != k                              # a changed photo
+    import os
+    import shutil
+
+    copy = tmp_path / "elsewhere" / "p.jpg"                          # same bytes, other folder, other mtime
+    copy.parent.mkdir()
+    shutil.copyfile(photo, copy)
+    os.utime(copy, (1, 1))
+    assert _key(copy, pcfg, "m1") == _key(photo, pcfg, "m1")
 
 
 def test_shared_photo_labels_follow_the_documented_mapping_and_split():
@@ -189,3 +197,21 @@ def test_yolo_box_matched_rule_checks_the_found_hand_against_the_source_box(tmp_
     assert not yolo_box_matched(dataclasses.replace(ph, source="asl-letters"), inside)
     (lab_dir / "a.txt").unlink()
     assert not yolo_box_matched(ph, inside)
+
+
+def test_model_identity_follows_model_content_not_mtime(tmp_path, monkeypatch):
+    import os
+
+    import app.perception.pipeline as pipeline
+    from app.config import AppConfig
+    from app.gestures.photos import _models_identity
+
+    model = tmp_path / "hand_landmark_full.onnx"
+    model.write_bytes(b"weights-1")
+    monkeypatch.setattr(pipeline, "model_paths", lambda pcfg: [model])
+    pcfg = AppConfig().perception
+    first = _models_identity(pcfg)
+    os.utime(model, (5, 5))                      # a byte-identical rebuild
+    assert _models_identity(pcfg) == first
+    model.write_bytes(b"weights-2")              # other weights
+    assert _models_identity(pcfg) != first
