@@ -43,6 +43,12 @@ ASL_MAP = {
     "B": "FOUR",    # four fingers up, thumb folded across the palm
     "F": "OK",      # thumb-index circle, three fingers up
 }
+# asl-ai letters that `TrainOptions.asl_excluded_letters` may leave out of training. Z is the ONE
+# handshape (index up, the rest closed) traced through the air: its static frames are ONE poses
+# taught as NONE (they were the nearest training rows of real ONE photos the classifier rejected).
+# Leaving it out improved the photo cross-validation but raised held-out false activation
+# (docs/gestures.md, third session), so the default keeps it as NONE.
+ASL_MOTION_LETTERS = {"Z": "the ONE handshape plus a motion", "J": "the I handshape plus a motion"}
 # Normalised MediaPipe x is a fraction of the image width, y of its height, z about the width's
 # scale: x and z are multiplied by this width/height ratio to make the units isotropic. asl-ai
 # does not state its camera. 16:9 (a 1280×720 laptop webcam) is what its statistics say: the
@@ -114,13 +120,16 @@ def read_thumbs_up(root: Path) -> LandmarkSet:
     return _read_keypoint_csv(root / "landmarks" / "thumbs-up" / "keypoint.csv", THUMBS_UP_MAP, "thumbs-up")
 
 
-def read_asl_ai(root: Path) -> LandmarkSet:
+def read_asl_ai(root: Path, exclude: tuple[str, ...] = ()) -> LandmarkSet:
+    """asl-ai letters as landmark samples; letters in `exclude` are not read."""
     base = root / "landmarks" / "asl-ai" / "raw_gestures"
     if not base.is_dir():
         raise HandPilotError(f"{base} not found")
     lms, labels, groups = [], [], []
     for letter_dir in sorted(p for p in base.iterdir() if p.is_dir()):
         letter = letter_dir.name
+        if letter in exclude:
+            continue
         files = sorted(letter_dir.glob("*.npy"), key=lambda p: (len(p.stem), p.stem))
         for i, f in enumerate(files):
             try:

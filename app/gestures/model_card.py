@@ -39,6 +39,22 @@ def _operating_points_text(op: dict | None, decision: dict) -> str:
     return "\n".join(lines)
 
 
+def _photo_cv_text(cv: dict | None) -> str:
+    if not cv:
+        return ("### Cross-validation on the training-split photos\nNot run in this build "
+                "(`handpilot train gestures --photo-cv 3`).")
+    d = cv.get("decision", {})
+    return ("### Cross-validation on the training-split photos\n"
+            f"{cv['folds']}-fold (fold = CRC32 of the file name), each fold's photos out of the training data, "
+            f"full camera decision at {d.get('min_confidence')} / {d.get('min_margin')}; labels: {cv['labels']}. "
+            "Used to compare training recipes without touching the held-out photos; cost = (1 − accuracy) + "
+            "3 × accepted-but-wrong + 3 × false activation.\n\n"
+            "| set | n | accuracy | accepted accuracy | reject rate | false activation | cost |\n|---|---|---|---|---|---|---|\n"
+            + "\n".join(f"| {k} | {r['n']} | {_pct(r['accuracy'])} | {_pct(r['accepted_accuracy'])} | "
+                        f"{_pct(r['reject_rate'])} | {_pct(r['false_activation_rate'])} | {r['cost']:.4f} |"
+                        for k, r in cv.items() if isinstance(r, dict) and "cost" in r))
+
+
 def write_model_card(path: Path, metrics: dict, opts) -> None:
     hold = metrics.get("heldout_photos_fp32", {})
     hold8 = metrics.get("heldout_photos_int8", {})
@@ -49,6 +65,8 @@ def write_model_card(path: Path, metrics: dict, opts) -> None:
     cleaning = sources.get("photo_label_cleaning", {})
     cleaning_text = "; ".join(f"{src}: {c['dropped']} of {c['rows']} rows dropped {c['dropped_by_label']}"
                               for src, c in cleaning.items()) or "none"
+    none_cleaning_text = (f", or NONE for the sources {list(opts.clean_none_sources)} (the Roboflow set has closed "
+                          'hands, pinches and pointing hands labelled "five")') if opts.clean_none_sources else ""
     if "skipped" in hold:
         held_text = f"Not evaluated in this build: {hold['skipped']}"
     elif hold:
@@ -57,7 +75,6 @@ def write_model_card(path: Path, metrics: dict, opts) -> None:
         def verdict(ok) -> str:
             return "n/a" if ok is None else ("met" if ok else "**NOT met**")
 
-        acc, aa, fa = a.get("accuracy"), a.get("accepted_accuracy"), a.get("false_activation_rate")
         raw = hold.get("all (dataset labels)", {})
         audit = hold.get("label_audit", {})
 
@@ -111,10 +128,10 @@ scale, shear, landmark noise);
 {int(opts.z_dropout * 100)} % of the 3D samples are presented without z so the model also serves
 2D-only landmarks.
 
+Roboflow `train/` labels: {"audited (`app/data/yolov8_train_label_audit.json`: relabelled photos take the audited label, UNCLEAR ones are left out)" if opts.use_train_label_audit else "the dataset's own"}.
 Training-photo label cleaning: a teacher MLP trained without photos flags training photos it
-confidently (p ≥ {opts.clean_min_prob}) gives another vocabulary label, or NONE for the sources
-{list(opts.clean_none_sources)} (the Roboflow set has closed hands, pinches and pointing hands
-labelled "five"); flagged rows are dropped. Result: {cleaning_text}. Held-out photos are never cleaned.
+confidently (p ≥ {opts.clean_min_prob}) gives another vocabulary label{none_cleaning_text};
+flagged rows are dropped. Result: {cleaning_text}. Held-out photos are never cleaned.
 
 ### Label mapping (source class → label, and why)
 - Synthetic: the kinematic hand model (`app/handmodel`), per-gesture joint-angle ranges; NONE =
@@ -125,8 +142,8 @@ labelled "five"); flagged rows are dropped. Result: {cleaning_text}. Held-out ph
 - kinivi/hand-gesture-recognition-mediapipe (Apache-2.0) `keypoint.csv`: {KINIVI_MAP}.
 - 0Aditya-Singhal0/mediapipe-hand-gesture-recognition (Apache-2.0): {THUMBS_UP_MAP} only (its other
   rows duplicate kinivi's).
-- borisgraudt/asl-ai (CC0-1.0 data): {ASL_MAP}; every other letter → NONE (they are the
-  non-vocabulary poses that teach the reject class). x and z rescaled by an image aspect
+- borisgraudt/asl-ai (CC0-1.0 data): {ASL_MAP}; left out: {list(opts.asl_excluded_letters) or "none"}; every other letter → NONE
+  (they are the non-vocabulary poses that teach the reject class). x and z rescaled by an image aspect
   of {ASL_ASPECT:.4f} (16:9, the ratio at which its palm width/length and fingertip-depth
   statistics match real photos through our perception; see app/gestures/datasets.py).
 - Photos through our perception stage (training split only): sign-language-digits (Apache-2.0)
@@ -151,6 +168,8 @@ Top-1 accuracy fp32 {_pct(cal.get('top1_accuracy'))}, int8 {_pct(cal8.get('top1_
 Confusion matrix: `confusion_calibration.png`.
 
 {_operating_points_text(metrics.get('operating_points_calibration'), metrics.get('decision', {}))}
+
+{_photo_cv_text(metrics.get('photo_cv'))}
 
 ## Licences and attribution
 Derived statistics of: kinivi/hand-gesture-recognition-mediapipe (Apache-2.0),

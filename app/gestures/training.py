@@ -71,9 +71,16 @@ class TrainOptions:
     # curated studio set whose hard views (edge-on "one") are exactly what the model must learn.
     clean_none_sources: tuple[str, ...] = ("hand-gesture-yolov8",)
     # Train on the audited labels of the Roboflow train/ photos (app/data/yolov8_train_label_audit.json)
-    # instead of their dataset labels. Off: with it (and NONE-cleaning off, the calibration rule's
-    # pick) the held-out accuracy fell 92.2 -> 91.7 % and false activation rose 4.0 -> 4.7 %.
+    # instead of their dataset labels. Off: together with NONE-cleaning off it is the best recipe of
+    # the photo cross-validation (cost 0.392 -> 0.298), but the audited real fists make closed-hand
+    # ASL letters fire FIST: held-out false activation 4.0 -> 8.8 % (docs/gestures.md, third session;
+    # the second session measured 4.7 % with the audit alone).
     use_train_label_audit: bool = False
+    # asl-ai letters not read at all (datasets.ASL_MOTION_LETTERS says why one might): () keeps every
+    # letter; ("Z",) was measured in the third session and not taken.
+    asl_excluded_letters: tuple[str, ...] = ()
+    # > 0: also run `photo_cross_validation` with this many folds (K more fits) into metrics.json.
+    photo_cv_folds: int = 0
     extra: dict = field(default_factory=dict)
 
 
@@ -120,7 +127,9 @@ def gather(opts: TrainOptions, progress: Callable[[str], None]) -> tuple[Landmar
         parts.append(s)
         provenance["synthetic"] = {"n": len(s)}
     if opts.use_real:
-        for name, reader in (("kinivi", read_kinivi), ("thumbs-up", read_thumbs_up), ("asl-ai", read_asl_ai)):
+        readers = (("kinivi", read_kinivi), ("thumbs-up", read_thumbs_up),
+                   ("asl-ai", lambda r: read_asl_ai(r, tuple(opts.asl_excluded_letters))))
+        for name, reader in readers:
             try:
                 s = reader(root)
             except Exception as exc:  # a missing dataset is reported, training continues without it
@@ -225,37 +234,58 @@ def expected_calibration_error(p: np.ndarray, y: np.ndarray, bins: int = 15) -> 
     return float(ece)
 
 
-def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) -> TrainResult:
+
+@dataclass
+class FittedMLP:
+    """One run of the training recipe: the MLP's float32 layers, the feature normalisation, the
+    temperature, and the calibration rows it was calibrated on."""
+
+    weights: list[np.ndarray]
+    biases: list[np.ndarray]
+    mean: np.ndarray
+    inv_std: np.ndarray
+    temperature: float
+    x_cal: np.ndarray
+    y_cal: np.ndarray
+    src_cal: np.ndarray
+    logits_cal: np.ndarray
+    training_rows: int
+    cleaning: dict | None
+
+    def probabilities(self, feats: np.ndarray) -> np.ndarray:
+        """(N, K) calibrated probabilities; the same arithmetic as the exported ONNX graph."""
+        h = (np.atleast_2d(feats).astype(np.float32) - self.mean) * self.inv_std
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            h = h @ w + b
+            if i < len(self.weights) - 1:
+                h = np.maximum(h, 0.0)
+        return _softmax(h.astype(np.float64) / self.temperature)
+
+
+def fit_recipe(data: LandmarkSet, opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) -> FittedMLP:
+    """Split, featurise, clean, fit and calibrate on `data` (every random draw from opts.seed)."""
     from threadpoolctl import threadpool_limits
 
-    from app.gestures import onnx_export
-    from app.gestures.reject import RejectRule
-
-    for name in ("real_copies", "photo_copies"):
-        if not 0 <= getattr(opts, name) <= 100:
-            raise ValueError(f"{name} must be 0..100 augmented copies, got {getattr(opts, name)}")
-    opts.out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(opts.seed)
-    data, provenance = gather(opts, progress)
     labels = tuple(opts.labels)
     index = {label: i for i, label in enumerate(labels)}
     # Group-wise split: near-duplicate video frames stay on one side.
-    calib_mask = np.array([_hash_frac(f"{opts.seed}:{g}") < opts.calib_frac for g in data.group])
+    calib_mask = np.array([_hash_frac(f"{opts.seed}:{g}") < opts.calib_frac for g in data.group], dtype=bool)
     fit_set, cal_set = data.subset(~calib_mask), data.subset(calib_mask)
     progress(f"{len(fit_set)} fit samples, {len(cal_set)} calibration samples")
     x_fit, y_fit_s, src_fit = _featurise(fit_set, opts, rng, augment=True, progress=progress)
     x_cal, y_cal_s, src_cal = _featurise(cal_set, opts, rng, augment=False, progress=progress)
-    y_fit = np.array([index[v] for v in y_fit_s])
-    y_cal = np.array([index[v] for v in y_cal_s])
+    y_fit = np.array([index[v] for v in y_fit_s], dtype=np.int64)
+    y_cal = np.array([index[v] for v in y_cal_s], dtype=np.int64)
     mean = x_fit.mean(axis=0)
     std = x_fit.std(axis=0)
     inv_std = np.where(std > 1e-6, 1.0 / np.maximum(std, 1e-6), 0.0).astype(np.float32)
+    cleaning = None
     if opts.clean_photos:
         keep_fit, keep_cal, cleaning = _clean_photo_rows(x_fit, y_fit, src_fit, x_cal, y_cal, src_cal, mean,
                                                          inv_std, labels, opts, progress)
         x_fit, y_fit, src_fit = x_fit[keep_fit], y_fit[keep_fit], src_fit[keep_fit]
         x_cal, y_cal, src_cal = x_cal[keep_cal], y_cal[keep_cal], src_cal[keep_cal]
-        provenance["photo_label_cleaning"] = cleaning
     # Shuffle once with the seed (MLPClassifier shuffles per epoch from its own random_state).
     order = rng.permutation(len(y_fit))
     xs = ((x_fit[order] - mean) * inv_std).astype(np.float64)
@@ -270,13 +300,31 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
         xc = ((x_cal - mean) * inv_std).astype(np.float64)
         logits_cal = _logits(clf, xc)
     temperature = fit_temperature(logits_cal, y_cal) if len(y_cal) else 1.0
-    p_raw, p_cal = _softmax(logits_cal), _softmax(logits_cal / temperature)
+    return FittedMLP([w.astype(np.float32) for w in clf.coefs_], [b.astype(np.float32) for b in clf.intercepts_],
+                     mean, inv_std, temperature, x_cal, y_cal, src_cal, logits_cal, int(len(ys)), cleaning)
+
+
+def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) -> TrainResult:
+    from app.gestures import onnx_export
+    from app.gestures.reject import RejectRule
+
+    for name in ("real_copies", "photo_copies"):
+        if not 0 <= getattr(opts, name) <= 100:
+            raise ValueError(f"{name} must be 0..100 augmented copies, got {getattr(opts, name)}")
+    opts.out_dir.mkdir(parents=True, exist_ok=True)
+    data, provenance = gather(opts, progress)
+    labels = tuple(opts.labels)
+    fitted = fit_recipe(data, opts, progress)
+    if fitted.cleaning is not None:
+        provenance["photo_label_cleaning"] = fitted.cleaning
+    x_cal, y_cal, src_cal = fitted.x_cal, fitted.y_cal, fitted.src_cal
+    temperature = fitted.temperature
+    p_raw, p_cal = _softmax(fitted.logits_cal), _softmax(fitted.logits_cal / temperature)
     progress(f"temperature {temperature:.3f}: ECE {expected_calibration_error(p_raw, y_cal):.4f} → "
              f"{expected_calibration_error(p_cal, y_cal):.4f}")
 
-    weights = [w.astype(np.float32) for w in clf.coefs_]
-    biases = [b.astype(np.float32) for b in clf.intercepts_]
-    digest = hashlib.sha256(json.dumps({k: str(v) for k, v in asdict(opts).items() if k not in ("out_dir", "cache_dir", "perception_models_dir", "data_root")},
+    weights, biases, mean, inv_std = fitted.weights, fitted.biases, fitted.mean, fitted.inv_std
+    digest = hashlib.sha256(json.dumps({k: str(v) for k, v in asdict(opts).items() if k not in ("out_dir", "cache_dir", "perception_models_dir", "data_root", "photo_cv_folds")},
                                        sort_keys=True).encode()).hexdigest()[:16]
     model = onnx_export.build_model(weights, biases, mean, inv_std, temperature, list(labels), FEATURE_VERSION,
                                     {"train_options_sha": digest, "hidden": json.dumps(list(opts.hidden))})
@@ -296,7 +344,7 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
                       fist_shape_gate=False)  # landmark-level metric: probability rules only
     metrics: dict = {"labels": list(labels), "feature_version": FEATURE_VERSION, "feature_dim": FEATURE_DIM,
                      "hidden": list(opts.hidden), "temperature": round(temperature, 6),
-                     "seed": opts.seed, "options_sha": digest, "training_rows": int(len(ys)),
+                     "seed": opts.seed, "options_sha": digest, "training_rows": fitted.training_rows,
                      "data": provenance,
                      "calibration": {"ece_before": round(expected_calibration_error(p_raw, y_cal), 6),
                                      "ece_after": round(expected_calibration_error(p_cal, y_cal), 6),
@@ -340,6 +388,8 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
         except Exception as exc:
             progress(f"held-out photo evaluation skipped: {exc}")
             metrics["heldout_photos_fp32"] = {"skipped": str(exc)}
+    if opts.use_photos and opts.photo_cv_folds > 0:
+        metrics["photo_cv"] = photo_cross_validation(opts, opts.photo_cv_folds, progress, data)
     cal_preds = [_decide_no_gate(rule, p, labels) for p in GestureClassifier(model_path).predict_features(x_cal)]
     cal_metrics = gesture_metrics([labels[v] for v in y_cal], cal_preds)
     metrics["calibration_fp32"]["all"] = cal_metrics
@@ -356,6 +406,69 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
 
         write_model_card(opts.out_dir / "MODEL_CARD.md", metrics, opts)
     return TrainResult(model_path, int8_path, metrics, labels)
+
+
+def recipe_cost(m: dict) -> float:
+    """The one cost every recipe and threshold comparison uses (docs/gestures.md, "Thresholds"):
+    (1 − accuracy) + 3 × accepted-but-wrong + 3 × false activation."""
+    acc, aacc, fa = m.get("accuracy") or 0.0, m.get("accepted_accuracy") or 0.0, m.get("false_activation_rate") or 0.0
+    return round((1 - acc) + COST_WEIGHT * (1 - aacc) + COST_WEIGHT * fa, 6)
+
+
+def photo_cross_validation(opts: TrainOptions, folds: int = 3, progress: Callable[[str], None] = lambda s: None,
+                           data: LandmarkSet | None = None) -> dict:
+    """K-fold cross-validation on the *training* split of the shared photos: each fold's photos are
+    taken out of the training data, the recipe is fitted on the rest, and the fold is scored with
+    the full camera decision (config defaults). Only training-split photos are ever touched, so
+    recipes can be compared on real photos through our own perception without using the held-out
+    photos. Labels: the sources' labels with both Roboflow label audits applied (UNCLEAR photos left
+    out). Fold of a photo: CRC32 of its file name mod K."""
+    from app.config.sections.gestures import GesturesConfig
+    from app.gestures.datasets import list_photos
+    from app.gestures.evaluation import gesture_metrics
+    from app.gestures.photos import extract
+    from app.gestures.reject import RejectRule
+    from app.paths import data_dir
+
+    if folds < 2:
+        raise ValueError(f"photo cross-validation needs at least 2 folds, got {folds}")
+    if data is None:
+        data, _ = gather(opts, progress)
+    root = opts.data_root or data_dir()
+    photos = [p for p in list_photos(root, audited_splits=("valid", "train")) if p.split == "train"]
+    items = [(p, lm) for p, lm in extract(photos, cache_dir=opts.cache_dir, perception_cfg=_perception_cfg(opts),
+                                          progress=progress) if lm is not None]
+    if not items:
+        raise ValueError("no training-split photos with a detected hand: nothing to cross-validate")
+    gcfg = GesturesConfig()
+    rule = RejectRule.from_config(gcfg)
+    labels = tuple(opts.labels)
+    fold_of = [zlib.crc32(p.path.name.encode()) % folds for p, _ in items]
+    preds: list[str] = [NONE] * len(items)
+    for k in range(folds):
+        out = {f"photo:{p.source}:{p.path.name}" for (p, _), f in zip(items, fold_of) if f == k}
+        keep = np.array([g not in out for g in data.group], dtype=bool)
+        progress(f"photo cross-validation fold {k + 1}/{folds}: {len(out)} photos out, {int(keep.sum())} samples in")
+        fitted = fit_recipe(data.subset(keep), opts, progress)
+        idx = [i for i, f in enumerate(fold_of) if f == k]
+        if not idx:
+            continue
+        probs = fitted.probabilities(np.stack([features(items[i][1], use_z=gcfg.use_depth) for i in idx]))
+        for i, pr in zip(idx, probs):
+            preds[i] = rule.decide(pr, labels, items[i][1])[0]
+    result: dict = {"folds": folds, "n_photos": len(items),
+                    "labels": "source labels + Roboflow valid/ and train/ label audits (UNCLEAR left out)",
+                    "decision": {"min_confidence": gcfg.min_confidence, "min_margin": gcfg.min_margin}}
+    for src in [None] + sorted({p.source for p, _ in items}):
+        idx = [i for i, (p, _) in enumerate(items) if src is None or p.source == src]
+        m = gesture_metrics([items[i][0].label for i in idx], [preds[i] for i in idx])
+        m.pop("confusion")
+        m["cost"] = recipe_cost(m)
+        result["all" if src is None else src] = m
+    progress(f"photo cross-validation: accuracy {result['all']['accuracy']}, accepted_accuracy "
+             f"{result['all']['accepted_accuracy']}, false_activation_rate {result['all']['false_activation_rate']}, "
+             f"cost {result['all']['cost']}")
+    return result
 
 
 # Reject-threshold grid and the rule that picks from it (docs/gestures.md, "Thresholds"). Picked
@@ -378,7 +491,7 @@ def operating_points(rule, probs: np.ndarray, y: np.ndarray, labels: tuple[str, 
         r = dataclasses.replace(rule, min_confidence=conf, min_margin=margin)
         m = gesture_metrics(truth, [_decide_no_gate(r, p, labels) for p in probs])
         acc, aacc, fa = m["accuracy"] or 0.0, m["accepted_accuracy"] or 0.0, m["false_activation_rate"] or 0.0
-        cost = (1 - acc) + COST_WEIGHT * (1 - aacc) + COST_WEIGHT * fa
+        cost = recipe_cost(m)
         points.append({"min_confidence": conf, "min_margin": margin, "accuracy": round(acc, 6),
                        "accepted_but_wrong": round(1 - aacc, 6), "false_activation": round(fa, 6),
                        "reject_rate": m["reject_rate"], "cost": round(cost, 6)})

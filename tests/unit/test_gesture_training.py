@@ -114,3 +114,68 @@ def test_negative_augmentation_copies_are_refused_before_any_work(tmp_path):
         with pytest.raises(ValueError, match=field):
             train(TrainOptions(out_dir=tmp_path / "out", **{field: -1}))
     assert not (tmp_path / "out").exists()
+
+
+def test_asl_ai_reader_maps_letters_and_can_leave_out_letters(tmp_path):
+    import numpy as np
+
+    from app.gestures.datasets import ASL_ASPECT, read_asl_ai
+
+    rng = np.random.default_rng(3)
+    for letter, n in (("A", 2), ("K", 3), ("Z", 4), ("V", 1)):
+        d = tmp_path / "landmarks" / "asl-ai" / "raw_gestures" / letter
+        d.mkdir(parents=True)
+        for i in range(n):
+            np.save(d / f"{i}.npy", rng.uniform(0.2, 0.8, 63))
+    assert sorted(read_asl_ai(tmp_path).labels) == ["FIST", "FIST", "NONE", "NONE", "NONE", "NONE", "NONE", "NONE", "NONE", "TWO"]
+    s = read_asl_ai(tmp_path, exclude=("Z",))
+    assert len(s) == 6                                   # Z's 4 frames are not read at all
+    assert sorted(s.labels) == ["FIST", "FIST", "NONE", "NONE", "NONE", "TWO"]
+    assert not any(":Z:" in g for g in s.group)
+    assert np.allclose(s.landmarks[:, 0], 0.0)           # wrist-relative
+    raw = np.load(tmp_path / "landmarks" / "asl-ai" / "raw_gestures" / "A" / "0.npy").reshape(21, 3)
+    assert np.allclose(s.landmarks[0, 1, 0], (raw[1, 0] - raw[0, 0]) * ASL_ASPECT)
+
+
+def test_photo_cross_validation_never_scores_a_photo_with_a_model_that_saw_it(tmp_path, monkeypatch):
+    import app.gestures.datasets as datasets
+    import app.gestures.photos as photos
+    import app.gestures.training as training
+    from app.gestures.datasets import LandmarkSet, Photo
+    from app.gestures.synth import synth_set
+    from app.handmodel import pose_landmarks
+
+    rng = np.random.default_rng(5)
+    fake = []
+    for i in range(12):
+        label = ("FIVE", "ONE", "NONE")[i % 3]
+        pose = "NONE_Y" if label == "NONE" else label
+        lm = pose_landmarks(pose, rng=rng, palm_center_m=(0.0, 0.0, 0.5))
+        px = np.column_stack([300 + 600 * lm[:, 0] / lm[:, 2], 240 + 600 * lm[:, 1] / lm[:, 2], 600 * (lm[:, 2] - lm[0, 2])])
+        fake.append((Photo(tmp_path / f"p{i}.jpg", label, "sign-language-digits", "x", "train"), px))
+    photo_rows = LandmarkSet(np.array([lm for _, lm in fake]), np.array([p.label for p, _ in fake], dtype=object),
+                             np.full(len(fake), "photos:sign-language-digits", dtype=object),
+                             np.array([f"photo:{p.source}:{p.path.name}" for p, _ in fake], dtype=object))
+    labels = ("ONE", "FIVE", "NONE")
+    data = LandmarkSet.concat([synth_set(list(labels), 40, 1), photo_rows])
+    monkeypatch.setattr(datasets, "list_photos", lambda root, audited_splits=(): [p for p, _ in fake])
+    monkeypatch.setattr(photos, "extract", lambda ph, **kw: [(p, lm) for p, lm in fake])
+    seen: list[set] = []
+    real_fit = training.fit_recipe
+
+    def spy(d, opts, progress=lambda s: None):
+        seen.append(set(d.group))
+        return real_fit(d, opts, progress)
+
+    monkeypatch.setattr(training, "fit_recipe", spy)
+    opts = TrainOptions(out_dir=tmp_path, labels=labels, max_iter=5, hidden=(16,), data_root=tmp_path)
+    res = training.photo_cross_validation(opts, 3, data=data)
+    assert len(seen) == 3 and res["n_photos"] == 12 and res["all"]["n"] == 12
+    import zlib
+    for k, groups in enumerate(seen):
+        fold = {f"photo:sign-language-digits:p{i}.jpg" for i in range(12) if zlib.crc32(f"p{i}.jpg".encode()) % 3 == k}
+        assert fold and not (fold & groups)                      # the fold was out of its fit
+        assert (set(photo_rows.group) - fold) <= groups          # every other photo was in
+    assert res["all"]["cost"] == training.recipe_cost(res["all"])
+    with pytest.raises(ValueError, match="at least 2 folds"):
+        training.photo_cross_validation(opts, 1, data=data)

@@ -22,6 +22,15 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hidden", default="128,64", help="hidden layer sizes, comma separated")
     parser.add_argument("--photo-copies", type=int, default=None,
                         help="augmented copies of every training photo (default: TrainOptions.photo_copies)")
+    parser.add_argument("--photo-cv", type=int, default=0, metavar="K",
+                        help="also cross-validate the recipe on the training-split photos in K folds (K more fits; "
+                             "metrics.json 'photo_cv')")
+    parser.add_argument("--asl-exclude", default="", metavar="LETTERS",
+                        help="asl-ai letters not to train on, e.g. Z (recipe experiments; docs/gestures.md)")
+    parser.add_argument("--train-label-audit", action="store_true",
+                        help="train on the audited Roboflow train/ labels (app/data/yolov8_train_label_audit.json)")
+    parser.add_argument("--no-none-cleaning", action="store_true",
+                        help="do not drop Roboflow training photos that the teacher confidently calls NONE")
     parser.add_argument("--no-real", action="store_true", help="do not use the real landmark datasets")
     parser.add_argument("--no-photos", action="store_true",
                         help="do not run perception on the shared photos (training split and held-out evaluation)")
@@ -58,7 +67,10 @@ def main(args: argparse.Namespace) -> int:
     opts = TrainOptions(out_dir=out, data_root=args.data, seed=args.seed, synth_per_class=args.synth_per_class,
                         hidden=hidden, max_iter=args.epochs, use_real=not args.no_real, use_photos=not args.no_photos,
                         add_dirs=tuple(args.add), labels=tuple(labels), cache_dir=args.cache,
-                        perception_models_dir=args.perception_models,
+                        perception_models_dir=args.perception_models, photo_cv_folds=args.photo_cv,
+                        asl_excluded_letters=tuple(c for c in args.asl_exclude.upper() if c.isalpha()),
+                        use_train_label_audit=args.train_label_audit,
+                        **({"clean_none_sources": ()} if args.no_none_cleaning else {}),
                         **({} if args.photo_copies is None else {"photo_copies": args.photo_copies}))
     try:
         res = train(opts, progress)
