@@ -43,6 +43,8 @@ def _photo_cv_text(cv: dict | None) -> str:
     if not cv:
         return ("### Cross-validation on the training-split photos\nNot run in this build "
                 "(`handpilot train gestures --photo-cv 3`).")
+    if "skipped" in cv:
+        return f"### Cross-validation on the training-split photos\nSkipped in this build: {cv['skipped']}"
     d = cv.get("decision", {})
     return ("### Cross-validation on the training-split photos\n"
             f"{cv['folds']}-fold (fold = CRC32 of the file name), each fold's photos out of the training data, "

@@ -26,6 +26,7 @@ from typing import Callable
 
 import numpy as np
 
+from app.errors import HandPilotError
 from app.gestures.datasets import LandmarkSet, read_asl_ai, read_kinivi, read_sample_dir, read_thumbs_up
 from app.gestures.features import FEATURE_DIM, FEATURE_VERSION, features, has_depth
 
@@ -311,6 +312,8 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
     for name in ("real_copies", "photo_copies"):
         if not 0 <= getattr(opts, name) <= 100:
             raise ValueError(f"{name} must be 0..100 augmented copies, got {getattr(opts, name)}")
+    if opts.photo_cv_folds < 0 or opts.photo_cv_folds == 1:
+        raise ValueError(f"photo_cv_folds must be 0 (off) or at least 2 folds, got {opts.photo_cv_folds}")
     opts.out_dir.mkdir(parents=True, exist_ok=True)
     data, provenance = gather(opts, progress)
     labels = tuple(opts.labels)
@@ -389,7 +392,11 @@ def train(opts: TrainOptions, progress: Callable[[str], None] = lambda s: None) 
             progress(f"held-out photo evaluation skipped: {exc}")
             metrics["heldout_photos_fp32"] = {"skipped": str(exc)}
     if opts.use_photos and opts.photo_cv_folds > 0:
-        metrics["photo_cv"] = photo_cross_validation(opts, opts.photo_cv_folds, progress, data)
+        try:
+            metrics["photo_cv"] = photo_cross_validation(opts, opts.photo_cv_folds, progress, data)
+        except (ValueError, OSError, HandPilotError) as exc:  # no photos here: the model is still valid
+            progress(f"photo cross-validation skipped: {exc}")
+            metrics["photo_cv"] = {"skipped": str(exc)}
     cal_preds = [_decide_no_gate(rule, p, labels) for p in GestureClassifier(model_path).predict_features(x_cal)]
     cal_metrics = gesture_metrics([labels[v] for v in y_cal], cal_preds)
     metrics["calibration_fp32"]["all"] = cal_metrics

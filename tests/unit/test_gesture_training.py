@@ -113,7 +113,46 @@ def test_negative_augmentation_copies_are_refused_before_any_work(tmp_path):
     for field in ("real_copies", "photo_copies"):
         with pytest.raises(ValueError, match=field):
             train(TrainOptions(out_dir=tmp_path / "out", **{field: -1}))
+    for folds in (-1, 1):                    # one fold would train on nothing it could score
+        with pytest.raises(ValueError, match="photo_cv_folds"):
+            train(TrainOptions(out_dir=tmp_path / "out", photo_cv_folds=folds))
     assert not (tmp_path / "out").exists()
+
+
+def test_cli_recipe_switches_reach_the_training_options(tmp_path, monkeypatch):
+    import app.gestures.training as training
+
+    seen = []
+
+    def fake_train(opts, progress):
+        seen.append(opts)
+        raise ValueError("stop here")       # the CLI turns it into a clear error, exit 2
+
+    monkeypatch.setattr(training, "train", fake_train)
+    base = ["train", "gestures", "--out", str(tmp_path / "m")]
+    assert cli_main(base + ["--asl-exclude", "z,j", "--train-label-audit", "--no-none-cleaning",
+                            "--photo-cv", "3"]) != 0
+    assert cli_main(base) != 0
+    switched, default = seen
+    assert switched.asl_excluded_letters == ("Z", "J") and switched.use_train_label_audit
+    assert switched.clean_none_sources == () and switched.photo_cv_folds == 3
+    assert default.asl_excluded_letters == () and not default.use_train_label_audit
+    assert default.clean_none_sources == ("hand-gesture-yolov8",) and default.photo_cv_folds == 0
+
+
+def test_photo_cross_validation_without_photos_is_reported_not_fatal(tmp_path):
+    from app.gestures.training import TrainOptions, train
+
+    empty = tmp_path / "data"
+    empty.mkdir()
+    res = train(TrainOptions(out_dir=tmp_path / "out", data_root=empty, photo_cv_folds=2,
+                             **{**FAST, "use_photos": True}))
+    assert "skipped" in res.metrics["photo_cv"]
+    assert (tmp_path / "out" / "gesture_classifier.onnx").is_file()
+    assert "Skipped in this build" in (tmp_path / "out" / "MODEL_CARD.md").read_text()
+    plain = train(TrainOptions(out_dir=tmp_path / "plain", data_root=empty, **{**FAST, "use_photos": True}))
+    # Cross-validating does not change the model: same ONNX bytes, options digest included.
+    assert plain.model_path.read_bytes() == res.model_path.read_bytes()
 
 
 def test_asl_ai_reader_maps_letters_and_can_leave_out_letters(tmp_path):
