@@ -90,7 +90,8 @@ class LandmarkCache:
 
 def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perception_cfg=None,
             progress: Callable[[str], None] = lambda s: None) -> list[tuple[Photo, np.ndarray | None]]:
-    """(photo, (21, 3) landmarks in pixels with relative z, or None when no hand was found)."""
+    """(photo, (21, 3) landmarks in pixels with relative z, or None when no hand was found or the
+    file is no decodable image — `unreadable` tells those apart)."""
     import cv2
 
     photos = list(photos)
@@ -111,6 +112,12 @@ def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perceptio
             from app.messages import Frame
 
             img = cv2.imread(str(ph.path), cv2.IMREAD_COLOR)
+            if img is None:
+                # Not an image OpenCV can decode (truncated, empty, another format): no landmarks, not
+                # cached (a repaired file is read again), and named so it is not mistaken for "no hand".
+                progress(f"unreadable image {ph.path}: skipped")
+                out.append((ph, None))
+                continue
             obs = perception.process(Frame(t_s=0.0, index=i, color_bgr=img))
             hand = obs.operator
             lm = None if hand is None or hand.landmarks_px is None else np.asarray(hand.landmarks_px, float)
@@ -124,6 +131,13 @@ def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perceptio
         out.append((ph, lm))
     cache.save()
     return out
+
+
+def unreadable(photos: Iterable[Photo]) -> list[Photo]:
+    """The photos OpenCV cannot decode (checked for the few without landmarks, so it is cheap)."""
+    import cv2
+
+    return [p for p in photos if cv2.imread(str(p.path), cv2.IMREAD_COLOR) is None]
 
 
 def photo_landmarks(root: Path, *, split: str, cache_dir: Path | None = None, perception_cfg=None,

@@ -235,7 +235,6 @@ def expected_calibration_error(p: np.ndarray, y: np.ndarray, bins: int = 15) -> 
     return float(ece)
 
 
-
 @dataclass
 class FittedMLP:
     """One run of the training recipe: the MLP's float32 layers, the feature normalisation, the

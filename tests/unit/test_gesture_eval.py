@@ -59,6 +59,34 @@ def test_eval_command_on_label_folders_of_real_photos(tmp_path, capsys):
     assert set(out["per_class"]) <= {"FIVE", "NONE"}
 
 
+
+@pytest.mark.needs_models
+def test_eval_command_lists_unreadable_images_apart_from_no_hand(tmp_path, capsys):
+    import numpy as np
+
+    import cv2
+    from app.cli import main as cli_main
+    from app.config import AppConfig
+    from app.errors import ModelError
+    from app.perception.pipeline import model_paths
+
+    try:
+        model_paths(AppConfig().perception)
+    except ModelError as exc:
+        pytest.skip(f"perception models not built: {exc}")
+    (tmp_path / "set" / "ONE").mkdir(parents=True)
+    (tmp_path / "set" / "NONE").mkdir(parents=True)
+    (tmp_path / "set" / "ONE" / "truncated.jpg").write_bytes(b"\xff\xd8\xff\xe0 not really a jpeg")
+    (tmp_path / "set" / "ONE" / "empty.jpg").write_bytes(b"")
+    cv2.imwrite(str(tmp_path / "set" / "NONE" / "black.png"), np.zeros((64, 64, 3), np.uint8))
+    args = ["eval", "gestures", str(tmp_path / "set"), "--json", "--cache", str(tmp_path / "cache")]
+    for _ in range(2):                        # the second run must not take them from the cache
+        assert cli_main(args) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["unreadable"]["n"] == 2 and all("ONE" in f for f in out["unreadable"]["files"])
+        assert out["no_hand"] == {"n": 1, "per_class": {"NONE": 1}} and out["n"] == 0
+
+
 def test_landmark_cache_round_trips_and_keys_on_photo_and_model_content(tmp_path):
     import numpy as np
 

@@ -77,7 +77,7 @@ def main(args: argparse.Namespace) -> int:
     from app.errors import HandPilotError
     from app.gestures.classifier import resolve_model_path
     from app.gestures.evaluation import gesture_metrics, plot_confusion
-    from app.gestures.photos import classify_landmarks, extract
+    from app.gestures.photos import classify_landmarks, extract, unreadable
 
     if (args.dir is None) == (not args.shared_photos):
         raise HandPilotError("give either DIR or --shared-photos")
@@ -99,10 +99,14 @@ def main(args: argparse.Namespace) -> int:
         photos = _label_dir_photos(args.dir)
         progress(f"{len(photos)} images; running perception (cached in {args.cache or 'models/.cache/gestures'})")
         res = extract(photos, cache_dir=args.cache, perception_cfg=pcfg, progress=progress)
+        bad = {p.path for p in unreadable(p for p, lm in res if lm is None)}
+        res = [(p, lm) for p, lm in res if p.path not in bad]
         preds = classify_landmarks(model, [(p.label, lm) for p, lm in res], cfg.gestures)
         hand = [i for i in range(len(res)) if preds[i] is not None]
         out = gesture_metrics([res[i][0].label for i in hand], [preds[i] for i in hand],
                               no_hand=[res[i][0].label for i in range(len(res)) if preds[i] is None])
+        # Files that are no decodable image are neither scored nor "no hand": listed on their own.
+        out["unreadable"] = {"n": len(bad), "files": sorted(str(b) for b in bad)}
         if args.by_source:
             out["sources"] = {args.dir.name: dict(out)}
     if args.plot:
@@ -113,7 +117,8 @@ def main(args: argparse.Namespace) -> int:
     else:
         def pct(v):
             return "n/a" if v is None else f"{100 * v:.2f} %"
-        print(f"images with a hand: {out['n']}   no hand: {out['no_hand']['n']}")
+        print(f"images with a hand: {out['n']}   no hand: {out['no_hand']['n']}"
+              + (f"   unreadable: {out['unreadable']['n']}" if out.get("unreadable", {}).get("n") else ""))
         print(f"accuracy {pct(out['accuracy'])}   accepted accuracy {pct(out['accepted_accuracy'])}   "
               f"reject rate {pct(out['reject_rate'])}   false activation {pct(out['false_activation_rate'])}")
         for label, r in out["per_class"].items():
