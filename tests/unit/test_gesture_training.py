@@ -133,6 +133,8 @@ def test_cli_recipe_switches_reach_the_training_options(tmp_path, monkeypatch):
     assert cli_main(base + ["--asl-exclude", "z,j", "--train-label-audit", "--no-none-cleaning",
                             "--photo-cv", "3"]) != 0
     assert cli_main(base) != 0
+    assert cli_main(base + ["--asl-exclude", "Z7"]) != 0    # refused before training starts
+    assert len(seen) == 2
     switched, default = seen
     assert switched.asl_excluded_letters == ("Z", "J") and switched.use_train_label_audit
     assert switched.clean_none_sources == () and switched.photo_cv_folds == 3

@@ -39,6 +39,17 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="folder holding mediapipe/*.onnx for the photo landmarks (default: the app's models folder)")
 
 
+def _letters(text: str) -> tuple[str, ...]:
+    """--asl-exclude "Z", "z,j" or "Z J" → ("Z", "J"); anything but letters A–Z is refused."""
+    from app.errors import HandPilotError
+
+    letters = tuple(c for c in text.upper() if c not in ", ")
+    bad = [c for c in letters if not ("A" <= c <= "Z")]
+    if bad:
+        raise HandPilotError(f"--asl-exclude: ASL letters A-Z only, got {text!r}")
+    return letters
+
+
 def main(args: argparse.Namespace) -> int:
     import sys
     import time
@@ -68,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
                         hidden=hidden, max_iter=args.epochs, use_real=not args.no_real, use_photos=not args.no_photos,
                         add_dirs=tuple(args.add), labels=tuple(labels), cache_dir=args.cache,
                         perception_models_dir=args.perception_models, photo_cv_folds=args.photo_cv,
-                        asl_excluded_letters=tuple(c for c in args.asl_exclude.upper() if c.isalpha()),
+                        asl_excluded_letters=_letters(args.asl_exclude),
                         use_train_label_audit=args.train_label_audit,
                         **({"clean_none_sources": ()} if args.no_none_cleaning else {}),
                         **({} if args.photo_copies is None else {"photo_copies": args.photo_copies}))
