@@ -89,9 +89,10 @@ class LandmarkCache:
 
 
 def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perception_cfg=None,
-            progress: Callable[[str], None] = lambda s: None) -> list[tuple[Photo, np.ndarray | None]]:
+            progress: Callable[[str], None] = lambda s: None,
+            unreadable: list[Photo] | None = None) -> list[tuple[Photo, np.ndarray | None]]:
     """(photo, (21, 3) landmarks in pixels with relative z, or None when no hand was found or the
-    file is no decodable image — `unreadable` tells those apart)."""
+    file is no decodable image); the latter are also appended to `unreadable` when it is given."""
     import cv2
 
     photos = list(photos)
@@ -116,6 +117,8 @@ def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perceptio
                 # Not an image OpenCV can decode (truncated, empty, another format): no landmarks, not
                 # cached (a repaired file is read again), and named so it is not mistaken for "no hand".
                 progress(f"unreadable image {ph.path}: skipped")
+                if unreadable is not None:
+                    unreadable.append(ph)
                 out.append((ph, None))
                 continue
             obs = perception.process(Frame(t_s=0.0, index=i, color_bgr=img))
@@ -131,13 +134,6 @@ def extract(photos: Iterable[Photo], *, cache_dir: Path | None = None, perceptio
         out.append((ph, lm))
     cache.save()
     return out
-
-
-def unreadable(photos: Iterable[Photo]) -> list[Photo]:
-    """The photos OpenCV cannot decode (checked for the few without landmarks, so it is cheap)."""
-    import cv2
-
-    return [p for p in photos if cv2.imread(str(p.path), cv2.IMREAD_COLOR) is None]
 
 
 def photo_landmarks(root: Path, *, split: str, cache_dir: Path | None = None, perception_cfg=None,

@@ -77,7 +77,7 @@ def main(args: argparse.Namespace) -> int:
     from app.errors import HandPilotError
     from app.gestures.classifier import resolve_model_path
     from app.gestures.evaluation import gesture_metrics, plot_confusion
-    from app.gestures.photos import classify_landmarks, extract, unreadable
+    from app.gestures.photos import classify_landmarks, extract
 
     if (args.dir is None) == (not args.shared_photos):
         raise HandPilotError("give either DIR or --shared-photos")
@@ -98,8 +98,9 @@ def main(args: argparse.Namespace) -> int:
     else:
         photos = _label_dir_photos(args.dir)
         progress(f"{len(photos)} images; running perception (cached in {args.cache or 'models/.cache/gestures'})")
-        res = extract(photos, cache_dir=args.cache, perception_cfg=pcfg, progress=progress)
-        bad = {p.path for p in unreadable(p for p, lm in res if lm is None)}
+        unreadable: list = []
+        res = extract(photos, cache_dir=args.cache, perception_cfg=pcfg, progress=progress, unreadable=unreadable)
+        bad = {p.path for p in unreadable}
         res = [(p, lm) for p, lm in res if p.path not in bad]
         preds = classify_landmarks(model, [(p.label, lm) for p, lm in res], cfg.gestures)
         hand = [i for i in range(len(res)) if preds[i] is not None]
