@@ -14,6 +14,16 @@ from app.handmodel import GESTURE_NAMES, pose_landmarks, random_shape
 gesture = st.sampled_from(GESTURE_NAMES)
 
 
+def _similar(lm: np.ndarray, rot_deg: float, mirror: bool, scale: float, dx: float, dy: float) -> np.ndarray:
+    """The same hand turned in the image plane, optionally mirrored, scaled and moved."""
+    c, s = np.cos(np.radians(rot_deg)), np.sin(np.radians(rot_deg))
+    moved = lm.copy()
+    moved[:, :2] = lm[:, :2] @ np.array([[c, -s], [s, c]]).T
+    if mirror:
+        moved[:, 0] *= -1
+    return moved * scale + np.array([dx, dy, 0.0])
+
+
 @settings(max_examples=60, deadline=None)
 @given(g=gesture, seed=st.integers(0, 2**31 - 1), roll=st.floats(-25, 25), pitch=st.floats(-25, 25),
        yaw=st.floats(-60, 60), dx=st.floats(-500, 500), dy=st.floats(-500, 500), scale=st.floats(0.2, 5.0),
@@ -22,14 +32,8 @@ def test_features_ignore_position_size_rotation_and_mirroring(g, seed, roll, pit
     rng = np.random.default_rng(seed)
     lm = project(pose_landmarks(g, rng=rng, shape=random_shape(rng), roll_deg=roll, pitch_deg=pitch, yaw_deg=yaw))
     f = features(lm)
-    c, s = np.cos(np.radians(rot)), np.sin(np.radians(rot))
-    moved = lm.copy()
-    moved[:, :2] = lm[:, :2] @ np.array([[c, -s], [s, c]]).T
-    if mirror:
-        moved[:, 0] *= -1
-    moved = moved * scale + np.array([dx, dy, 0.0])
+    moved = _similar(lm, rot, mirror, scale, dx, dy)
     assert np.allclose(features(moved), f, atol=2e-4)
-
 
 
 @settings(max_examples=60, deadline=None)
@@ -41,12 +45,7 @@ def test_fist_shape_gate_ignores_position_size_rotation_and_mirroring(g, seed, d
 
     rng = np.random.default_rng(seed)
     lm = project(pose_landmarks(g, rng=rng, shape=random_shape(rng), yaw_deg=float(rng.uniform(-40, 40))))
-    c, s = np.cos(np.radians(rot)), np.sin(np.radians(rot))
-    moved = lm.copy()
-    moved[:, :2] = lm[:, :2] @ np.array([[c, -s], [s, c]]).T
-    if mirror:
-        moved[:, 0] *= -1
-    moved = moved * scale + np.array([dx, dy, 0.0])
+    moved = _similar(lm, rot, mirror, scale, dx, dy)
     assert np.allclose(fist_geometry(moved), fist_geometry(lm), atol=1e-6)
     assert fist_shape_ok(moved) == fist_shape_ok(lm)
 

@@ -83,6 +83,15 @@ def test_messages_are_plain_json_readable_without_handpilot(tmp_path):
     assert message.log_time == 500_000_000
 
 
+def _poll_once(src, until_s: float) -> list:
+    """Open a replay source, take everything up to `until_s`, close it again."""
+    src.open(0.0)
+    try:
+        return src.poll(until_s)
+    finally:
+        src.close()
+
+
 def test_session_log_replays_as_a_hands_source(tmp_path):
     path = tmp_path / "s.mcap"
     with SessionWriter(path, live=False) as w:
@@ -144,11 +153,7 @@ def test_glove_samples_round_trip_and_replay(tmp_path):
             w.put(r.T_GLOVE, s.t_s, s)
     src = McapSource(path)
     assert src.kind == "glove"
-    src.open(0.0)
-    try:
-        got = src.poll(1.0)
-    finally:
-        src.close()
+    got = _poll_once(src, 1.0)
     assert [g.counter for g in got] == list(range(40))
     assert np.allclose(got[7].accel_g, sent[7].accel_g, atol=1e-5)
     assert np.allclose(got[7].gyro_deg_s, sent[7].gyro_deg_s, atol=1e-4)
@@ -164,11 +169,7 @@ def test_camera_session_replays_its_images_with_use_frames(tmp_path):
     assert McapSource(path).kind == "hands"  # the recorded hands by default
     src = McapSource(path, use_frames=True)
     assert src.kind == "camera"
-    src.open(0.0)
-    try:
-        frames = src.poll(10.0)
-    finally:
-        src.close()
+    frames = _poll_once(src, 10.0)
     assert [f.index for f in frames] == [0, 1, 2]
     assert frames[0].t_s == 0.0 and frames[1].t_s == pytest.approx(1 / 30, abs=1e-6)
     assert frames[2].depth_m is not None and frames[2].intrinsics == INTR
